@@ -14,11 +14,14 @@ setup(
     zip_safe=True,
     maintainer='AUV depth autopilot maintainers',
     maintainer_email='auv-depth-autopilot@example.org',
-    description='Depth-plane (heave and pitch) simulation of the AUV, as a library and a node.',
+    description='Depth-plane simulation of the AUV (library and node), and the studies: '
+                'scenarios, metrics, the paper experiment and its report.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'plant_sim = auv_plant_sim.plant_sim_node:main',
+            'report = auv_plant_sim.studies.report:main',
+            'paper_experiment = auv_plant_sim.studies.experiment:main',
         ],
     },
 )

@@ -29,12 +29,19 @@ import statistics
 import sys
 import time
 
+from _common import (
+    machine_facts,
+    NoGC,
+    print_facts,
+    print_table,
+    profile,
+    summarize_ns,
+    timer_overhead_ns,
+    write_json,
+)
 import numpy as np
 
-from _common import (NoGC, machine_facts, print_facts, print_table, profile, summarize_ns,
-                     timer_overhead_ns, write_json)
-
-from auv_depth_control.fuzzy import PAPER_FUZZY, paper_controller
+from auv_depth_control.fuzzy import paper_controller, PAPER_FUZZY
 
 TARGET_SINGLE_US = 10.0
 TARGET_VECTOR_US = 1.0
@@ -366,7 +373,7 @@ def main(argv=None):
                 title=f'Single call, {a.points} inputs, {a.rounds} rounds '
                       f'(error against our exact centroid; u universe is +-0.1875)')
     print('round medians (us): ' + '; '.join(
-        f"{k}: " + ', '.join(f'{m:.3g}' for m in v['timing']['round_medians_us'])
+        f'{k}: ' + ', '.join(f'{m:.3g}' for m in v['timing']['round_medians_us'])
         for k, v in results['implementations'].items() if 'timing' in v))
     print('resolution settings:')
     print('  ours: exact closed-form centroid (no sampling)')

@@ -71,7 +71,9 @@ import sys
 import tempfile
 import time
 
+from _common import machine_facts, print_facts, print_table, write_json
 from ament_index_python.packages import get_package_prefix
+from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -79,11 +81,12 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 import yaml
 
-from _common import machine_facts, print_facts, print_table, write_json
-
-from auv_interfaces.msg import (ControllerState, DepthPlaneState, DepthSetpoint,
-                                SternPlaneCommand)
-from diagnostic_msgs.msg import DiagnosticArray
+from auv_interfaces.msg import (
+    ControllerState,
+    DepthPlaneState,
+    DepthSetpoint,
+    SternPlaneCommand,
+)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
@@ -609,13 +612,13 @@ def main(argv=None):
                     choices=('state', 'controller_state', 'delta_s_cmd'),
                     help='topics the probe takes per vehicle (modes load, fast); '
                     '`--probe controller_state` = missed cycles and jitter only, no latency, '
-                    'a third of the probe\'s load')
+                    "a third of the probe's load")
     ap.add_argument('--breakdown', action='store_true',
                     help='lockstep: also time each hop (adds a reader on four topics)')
     ap.add_argument('--smoke', action='store_true', help='--duration 5 --vehicles 2 '
                     '(lockstep: --sim-duration 10)')
     ap.add_argument('--keep-logs', action='store_true',
-                    help='keep the nodes\' logs (kept anyway when a run fails)')
+                    help="keep the nodes' logs (kept anyway when a run fails)")
     ap.add_argument('--json', metavar='PATH', help="write the results as JSON ('-' = stdout)")
     a = ap.parse_args(argv)
     if a.smoke:

@@ -21,16 +21,23 @@ import statistics
 import sys
 import time
 
+from _common import (
+    machine_facts,
+    NoGC,
+    print_facts,
+    print_table,
+    profile,
+    summarize_ns,
+    timer_overhead_ns,
+    write_json,
+)
 import numpy as np
 
-from _common import (NoGC, machine_facts, print_facts, print_table, profile, summarize_ns,
-                     timer_overhead_ns, write_json)
-
-from auv_depth_control.config import default_controller_config
-from auv_depth_control.dual_loop import MODES, DualLoopController
-from auv_depth_control.scenarios import PAPER_SCENARIOS, run_scenario
-from auv_plant_sim.model import model_from_preset
+from auv_depth_control.dual_loop import DualLoopController, MODES
+from auv_depth_control.model import model_from_preset
+from auv_depth_control.parameters.controller import paper_controller_config
 from auv_plant_sim.simulator import DepthPlanePlant
+from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS, run_scenario
 
 TARGET_STEP_US = 30.0
 TARGET_SCENARIO_S = 0.5
@@ -41,7 +48,7 @@ Z_REF = 10.0
 
 def make_loop(mode, model):
     dt = 1.0 / RATE
-    cfg = default_controller_config(**{'mode': mode})
+    cfg = paper_controller_config(**{'mode': mode})
     return DepthPlanePlant(model, dt, x0=(0.0, 0.0, 0.0)), DualLoopController(cfg, dt)
 
 
@@ -95,7 +102,7 @@ def time_parts(mode, model, rounds):
 
 
 def time_scenario(mode, model, runs):
-    cfg = default_controller_config(**{'mode': mode})
+    cfg = paper_controller_config(**{'mode': mode})
     sc = PAPER_SCENARIOS['step_pos']
     run_scenario(sc, cfg, model, control_rate=RATE)   # warm-up
     walls = []
@@ -151,7 +158,7 @@ def main(argv=None):
                 title='Parts of the step, timed separately (medians)')
     print_table(['mode', 'median s', 'min s', 'max s', 'us per step', 'steps',
                  'final depth m'], sc_rows,
-                title=f"run_scenario(step_pos, 120 s, control_rate={RATE:g}), {a.runs} runs")
+                title=f'run_scenario(step_pos, 120 s, control_rate={RATE:g}), {a.runs} runs')
 
     checks = []
     for mode in modes:
@@ -180,7 +187,7 @@ def main(argv=None):
             profile(run)
         if a.profile or r['scenario']['median_s'] > TARGET_SCENARIO_S:
             print(f'\ncProfile: run_scenario step_pos, mode {mode}')
-            cfg = default_controller_config(**{'mode': mode})
+            cfg = paper_controller_config(**{'mode': mode})
             profile(lambda: run_scenario(PAPER_SCENARIOS['step_pos'], cfg, model,
                                          control_rate=RATE))
 

@@ -5,7 +5,7 @@
 
 Used by bench_load.py (``--layout vehicle``). The nodes are the package's node classes,
 constructed in the namespace ``--ns`` with the given parameter files and overrides, spun by
-one executor made as their own ``main`` makes it (``auv_plant_sim.node_runtime.make_executor``:
+one executor made as their own ``main`` makes it (``auv_depth_control.runtime.make_executor``:
 the EventsExecutor, or the SingleThreadedExecutor with ``AUV_EXECUTOR=single``), in the same
 ``spin_once`` loop.
 
@@ -22,8 +22,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 
 from auv_depth_control.controller_node import DepthControllerNode
+from auv_depth_control.runtime import make_executor
 from auv_depth_control.setpoint_node import SetpointNode
-from auv_plant_sim.node_runtime import make_executor
 from auv_plant_sim.plant_sim_node import PlantSimNode
 
 NODES = {'plant_sim': PlantSimNode, 'depth_controller': DepthControllerNode,

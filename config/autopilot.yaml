@@ -1,7 +1,9 @@
-# Parameters of the three autopilot nodes: the paper-faithful configuration
-# (fuzzy + lead outer loop, no feed-forward, no fuzzy integral), plant preset table1,
-# wall-clock mode. Every gain, limit, rate, membership function and rule is here.
-# Units: SI and radians; depth positive down; pitch positive nose up.
+# Parameters of the three autopilot nodes with the schema defaults: the configuration a user
+# starts from. Generated from the node schemas by tools/generate_params.py: edit the schemas,
+# not this file (a test fails when they drift apart). Every gain, limit, rate, membership
+# function and rule is here. Units: SI and radians; depth positive down; pitch positive nose
+# up (marine convention, see README "Conventions"). The paper's configuration is
+# config/paper.yaml.
 
 # ---- plant simulator (auv_plant_sim) ----
 /**/plant_sim:
@@ -44,7 +46,8 @@
     sim.duration: 0.0
     # sim-time mode: wall seconds to wait for a command before stepping with the last one held
     sim.lockstep_timeout: 1.0
-    # sim-time mode: start once the state topic has this many subscribers and delta_s_cmd a publish
+    # sim-time mode: start once the state topic has this many subscribers and delta_s_cmd a
+    # publisher
     sim.wait_for_subscribers: 1
     # initial depth, m
     initial.depth: 0.0
@@ -56,7 +59,8 @@
     actuator.rate_limit: 0.0
     # first-order actuator lag, s (0 = off)
     actuator.time_constant: 0.0
-    # wall-clock mode: with no command for this long, apply actuator.failsafe_command (the actuator
+    # wall-clock mode: with no command for this long, apply actuator.failsafe_command (the
+    # actuator-side failsafe), s (0 = off)
     actuator.command_timeout: 0.0
     # stern-plane angle applied after the command timeout, rad
     actuator.failsafe_command: 0.0
@@ -149,7 +153,7 @@
                      0.075, 0.1125, 0.15,
                      0.1125, 0.15, 0.1875]
     # rule table: one string per e set, the output labels for each de set
-    fuzzy.rules:  # rows: e = NB, NS, Z, PS, PB; columns: de = NB .. PB
+    fuzzy.rules: # rows: e sets, columns: de sets
       - 'NVB NB NM NS Z'
       - 'NB NM NS Z PS'
       - 'NM NS Z PS PM'
@@ -204,6 +208,7 @@
     # a pitch beyond this is rejected, rad
     state.max_abs_pitch: 1.5
     # timer/event trigger: a state whose stamp is older than this on arrival (clock of the node) is
+    # rejected, s (0 = off)
     state.max_age: 0.0
     # a measurement that does not change for this long is treated as stale, s (0 = off)
     state.frozen_timeout: 0.0
@@ -211,6 +216,11 @@
     setpoint.min_depth: 0.0
     # setpoints are clamped to at most this, m
     setpoint.max_depth: 100.0
+    # timer (rate_hz) | event (a step on each state, latest setpoint: lowest latency) | state
+    # (lockstep: a step per state once the setpoint of its stamp is in)
+    trigger: timer
+    # period of /diagnostics, s
+    diagnostics_period: 0.5
 
 # ---- setpoint generator (auv_depth_control) ----
 /**/setpoint:
@@ -239,3 +249,7 @@
     max_depth: 100.0
     # fill depth_rate (feed-forward) in DepthSetpoint
     publish_rate: true
+    # timer (publish_rate_hz) | clock (one per /clock message)
+    trigger: timer
+    # clock time that counts as t = 0 of the profile, s; negative = the node's start time
+    time_origin: 0.0

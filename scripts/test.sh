@@ -10,6 +10,18 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash scripts/setup.sh
 source scripts/env.sh
 
+CORE_MODULES=(auv_depth_control.exceptions auv_depth_control.model auv_depth_control.fuzzy
+  auv_depth_control.lead auv_depth_control.pid auv_depth_control.dual_loop
+  auv_depth_control.setpoint auv_depth_control.autopilot auv_depth_control.lockstep
+  auv_depth_control.parameters.schema auv_plant_sim.simulator)
+
+# Lint (ruff: the ament style, ruff.toml) and the types of the pure core's public API (mypy).
+ruff check --quiet .
+mypy_args=()
+for m in "${CORE_MODULES[@]}"; do mypy_args+=(-m "$m"); done
+mypy --config-file setup.cfg "${mypy_args[@]}" > /dev/null \
+  || { mypy --config-file setup.cfg "${mypy_args[@]}"; exit 1; }
+
 status=0
 python -m pytest "$@" || status=$?
 if [ "$status" -eq 5 ]; then

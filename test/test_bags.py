@@ -34,18 +34,24 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from ros_helpers import wait_for
 from rosbags.interfaces import QosReliability
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
-from auv_depth_control.bag_common import (BagError, open_reader, reindex, scan_mcap,
-                                          storage_file, typestore_from_connections)
-from auv_depth_control.bag_player import BagPlayer, main as player_main
-from auv_depth_control.bag_recorder import BagRecorder
-from auv_interfaces.msg import (ControllerState, DepthPlaneState, DepthSetpoint,
-                                SternPlaneCommand)
-from auv_plant_sim.plant_sim_node import CONTROL_QOS
-from ros_helpers import wait_for
+from auv_depth_control.bag.definitions import typestore_from_connections
+from auv_depth_control.bag.player import BagPlayer
+from auv_depth_control.bag.player import main as player_main
+from auv_depth_control.bag.recorder import BagRecorder
+from auv_depth_control.bag.storage import open_reader, reindex, scan_mcap, storage_file
+from auv_depth_control.exceptions import BagError
+from auv_depth_control.runtime import CONTROL_QOS
+from auv_interfaces.msg import (
+    ControllerState,
+    DepthPlaneState,
+    DepthSetpoint,
+    SternPlaneCommand,
+)
 
 STORAGES = ('sqlite3', 'mcap')
 N = 200                     # messages per topic in a round trip

@@ -20,17 +20,21 @@ import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, wait_for
 
-from auv_depth_control.config import CONTROLLER_PARAMS, SETPOINT_PARAMS, \
-    controller_from_params, setpoint_from_params
 from auv_depth_control.controller_node import DepthControllerNode
-from auv_depth_control.scenarios import Scenario, run_scenario, scenario_metrics
+from auv_depth_control.parameters.controller import (
+    controller_from_params,
+    CONTROLLER_PARAMS,
+)
+from auv_depth_control.parameters.schema import load_yaml_params
+from auv_depth_control.parameters.setpoint import setpoint_from_params, SETPOINT_PARAMS
+from auv_depth_control.runtime import make_executor, stamp_to_sec
 from auv_depth_control.setpoint_node import SetpointNode
 from auv_interfaces.msg import DepthPlaneState, SternPlaneCommand
-from auv_plant_sim.node_runtime import make_executor
-from auv_plant_sim.params import PLANT_PARAMS, load_yaml_params, plant_from_params
-from auv_plant_sim.plant_sim_node import PlantSimNode, stamp_to_sec
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, wait_for
+from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
+from auv_plant_sim.plant_sim_node import PlantSimNode
+from auv_plant_sim.studies.scenarios import run_scenario, Scenario, scenario_metrics
 
 DURATION = 40.0
 

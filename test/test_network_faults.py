@@ -69,11 +69,12 @@ import time
 from ament_index_python.packages import get_package_prefix
 import numpy as np
 import pytest
-
-from auv_depth_control.config import CONTROLLER_PARAMS
-from auv_plant_sim.params import PLANT_PARAMS, load_yaml_params, plant_from_params
-from auv_plant_sim.simulator import DepthPlanePlant
 from ros_helpers import AUTOPILOT_YAML, params_args, wait_for
+
+from auv_depth_control.parameters.controller import CONTROLLER_PARAMS
+from auv_depth_control.parameters.schema import load_yaml_params
+from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
+from auv_plant_sim.simulator import DepthPlanePlant
 
 _CTRL = load_yaml_params([AUTOPILOT_YAML], 'depth_controller', CONTROLLER_PARAMS)
 TIMEOUT = _CTRL['watchdog.timeout']          # 0.5 s
@@ -86,12 +87,15 @@ STEADY = 25                                  # messages (0.5 s) that must agree 
 # exists only inside the two namespaces; differs between runs (see the module docstring)
 SUBNET = f'10.{200 + os.getpid() % 50}.{os.getpid() // 50 % 250}.'
 
-PROBE = r'''
+PROBE = r"""
 import json, sys, time
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from auv_interfaces.msg import ControllerState, DepthPlaneState, SternPlaneCommand
-from auv_plant_sim.plant_sim_node import CONTROL_QOS
+from auv_depth_control.runtime import CONTROL_QOS
+
+# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
+pytestmark = pytest.mark.timing
 
 TYPES = {'controller_state': ControllerState, 'state': DepthPlaneState,
          'delta_s_cmd': SternPlaneCommand}
@@ -124,7 +128,7 @@ except (KeyboardInterrupt, ExternalShutdownException):
 finally:
     node.destroy_node()
     rclpy.try_shutdown()
-'''
+"""
 
 
 def held_command(states):
@@ -366,7 +370,7 @@ def test_link_cut_gives_failsafe_then_control_resumes(two_hosts, domain_id):
           f'cut -> safe command {cut_to_fs * 1e3:.0f} ms after `ip link set down` was issued '
           f'(it took {(t_cut_done - t_cut) * 1e3:.0f} ms), {data_to_fs * 1e3:.0f} ms after '
           f'the last state that got through (bound {(TIMEOUT + PERIOD + MARGIN) * 1e3:.0f} ms '
-          f'+ the controller\'s lateness at that tick, {stall * 1e3:.0f} ms); '
+          f"+ the controller's lateness at that tick, {stall * 1e3:.0f} ms); "
           f'restore -> first state at the '
           f'controller {restore_to_state * 1e3:.0f} ms, -> control resumed (published) '
           f'{restore_to_ok * 1e3:.0f} ms. Plant side: held delta_s = {held:.6f} '

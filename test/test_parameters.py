@@ -9,12 +9,12 @@ from ament_index_python.packages import get_package_prefix
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from ros_helpers import AUTOPILOT_YAML, params_args, wait_for
 import yaml
 
 from auv_depth_control.controller_node import DepthControllerNode
-from auv_plant_sim.plant_sim_node import PlantSimNode
 from auv_depth_control.setpoint_node import SetpointNode
-from ros_helpers import AUTOPILOT_YAML, params_args, wait_for
+from auv_plant_sim.plant_sim_node import PlantSimNode
 
 
 @pytest.fixture
@@ -42,7 +42,7 @@ BAD_CHANGES = [
     # (class of error, parameters, words expected in the reason)
     ('wrong type', [Parameter('lead.alpha', value='0.1')], 'type'),
     ('out of range', [Parameter('pitch_limit', value=3.0)], 'pitch_limit'),
-    ('lead alpha >= 1', [Parameter('lead.alpha', value=0.9999999)], ''),
+    ('lead alpha >= 1', [Parameter('lead.alpha', value=0.9999999)], 'lead.alpha'),
     ('unknown mode', [Parameter('mode', value='bang_bang')], 'mode'),
     ('non-increasing MF points',
      [Parameter('fuzzy.e.points', value=[-4.0, -2.0, -4.0, -2.0, 0.0, 2.0, 0.0, -2.0, 0.0, 2.0,

@@ -66,15 +66,23 @@ import warnings
 from ament_index_python.packages import get_package_prefix
 import pytest
 from rclpy.node import Node
+from ros_helpers import AUTOPILOT_YAML, params_args, wait_for
 from rosbags.highlevel import AnyReader
 
-from auv_depth_control.config import CONTROLLER_PARAMS
-from auv_interfaces.msg import (ControllerState, DepthPlaneState, DepthSetpoint,
-                                SternPlaneCommand)
-from auv_plant_sim.params import PLANT_PARAMS, load_yaml_params, plant_from_params
-from auv_plant_sim.plant_sim_node import CONTROL_QOS, stamp_to_sec
+from auv_depth_control.parameters.controller import CONTROLLER_PARAMS
+from auv_depth_control.parameters.schema import load_yaml_params
+from auv_depth_control.runtime import CONTROL_QOS, stamp_to_sec
+from auv_interfaces.msg import (
+    ControllerState,
+    DepthPlaneState,
+    DepthSetpoint,
+    SternPlaneCommand,
+)
+from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
 from auv_plant_sim.simulator import DepthPlanePlant
-from ros_helpers import AUTOPILOT_YAML, params_args, wait_for
+
+# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
+pytestmark = pytest.mark.timing
 
 _CTRL = load_yaml_params([AUTOPILOT_YAML], 'depth_controller', CONTROLLER_PARAMS)
 _PLANT = load_yaml_params([AUTOPILOT_YAML], 'plant_sim', PLANT_PARAMS)
@@ -91,7 +99,7 @@ OUTAGE = 1.0                                 # s a victim stays dead
 START_TIMEOUT = 30.0                         # s for process start-up and discovery
 STEADY = 25                                  # messages (0.5 s) that must agree after a change
 # rclpy shuts the context down from its signal handler while a timer callback may be publishing;
-# the nodes' run_node() (auv_plant_sim/node_runtime.py) catches only KeyboardInterrupt and
+# the nodes' run_node() (auv_depth_control/runtime.py) catches only KeyboardInterrupt and
 # ExternalShutdownException, so that RCLError ends the process with exit 1 (see the report).
 SHUTDOWN_RACE = "publisher's context is invalid"
 
@@ -291,7 +299,7 @@ def test_kill_9_and_restart(victim, ros_context, executor, domain_id, tmp_path):
             print(f'{victim} killed: safe command decided {decided * 1e3:.0f} ms after the '
                   f'kill (controller stamp), published {published * 1e3:.0f} ms (DDS source '
                   f'timestamp; bound {(TIMEOUT + PERIOD + MARGIN) * 1e3:.0f} ms + the '
-                  f'controller\'s lateness at that tick, {stall * 1e3:.0f} ms), received by the '
+                  f"controller's lateness at that tick, {stall * 1e3:.0f} ms), received by the "
                   f'probe {seen * 1e3:.0f} ms after it', file=sys.stderr)
         else:
             last_cmd = probe.cmd[-1][1].delta_s if probe.cmd else None
@@ -398,7 +406,7 @@ def test_kill_9_and_restart(victim, ros_context, executor, domain_id, tmp_path):
     for n in NODES:
         if codes[n] == 1 and SHUTDOWN_RACE in logs[n].rsplit('Traceback', 1)[-1]:
             warnings.warn(f'{n}: SIGTERM met a callback publishing (known shutdown race of the '
-                          f'nodes\' main, not a fault-handling failure): exit 1')
+                          f"nodes' main, not a fault-handling failure): exit 1")
             continue
         assert codes[n] in (0, -signal.SIGTERM), (n, codes[n], logs[n])
         assert 'Traceback' not in logs[n], logs[n]

@@ -24,16 +24,18 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, wait_for
 from rosbags.rosbag2 import Reader, Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import get_typestore, Stores
 
-from auv_depth_control.bag_common import open_reader, typestore_from_connections
-from auv_depth_control.bag_recorder import BagRecorder
+from auv_depth_control.bag.definitions import typestore_from_connections
+from auv_depth_control.bag.recorder import BagRecorder
+from auv_depth_control.bag.replay import controller_params, replay_bag
+from auv_depth_control.bag.replay import main as replay_main
+from auv_depth_control.bag.storage import open_reader
 from auv_depth_control.controller_node import DepthControllerNode
-from auv_depth_control.replay import controller_params, main as replay_main, replay_bag
 from auv_depth_control.setpoint_node import SetpointNode
 from auv_plant_sim.plant_sim_node import PlantSimNode
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, wait_for
 
 DURATION = 20.0
 STEPS = int(DURATION * 50) + 1         # states at 0, 0.02, ..., 20.0 s
@@ -171,7 +173,7 @@ def test_replay_check_reproduces_every_command_from_mcap_without_auv_interfaces(
     """The same from the MCAP bag (its sim-time bag stamps do not matter: header stamps rule),
     in a Python where ``import auv_interfaces`` fails: the types come from the bag."""
     code = ('import sys; sys.modules["auv_interfaces"] = None\n'
-            'from auv_depth_control.replay import main\n'
+            'from auv_depth_control.bag.replay import main\n'
             f'sys.exit(main([{str(run["bags"]["mcap"])!r}, "--params-file", '
             f'{AUTOPILOT_YAML!r}, "--params-file", {LOCKSTEP_YAML!r}]))')
     p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,

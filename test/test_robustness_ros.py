@@ -9,14 +9,18 @@ import random
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from ros_helpers import AUTOPILOT_YAML, params_args, wait_for
 
-from auv_depth_control.config import CONTROLLER_PARAMS, controller_from_params
 from auv_depth_control.controller_node import DepthControllerNode
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.parameters.controller import (
+    controller_from_params,
+    CONTROLLER_PARAMS,
+)
+from auv_depth_control.runtime import CONTROL_QOS
 from auv_depth_control.setpoint_node import SetpointNode
 from auv_interfaces.msg import ControllerState, DepthPlaneState, DepthSetpoint
-from auv_plant_sim.model import ConfigError
-from auv_plant_sim.plant_sim_node import CONTROL_QOS, PlantSimNode
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, wait_for
+from auv_plant_sim.plant_sim_node import PlantSimNode
 
 SPECS = {s.name: s for s in CONTROLLER_PARAMS}
 
@@ -86,17 +90,18 @@ def test_fuzzed_parameter_changes_never_crash_nor_admit_invalid(ros_context, exe
 def test_invalid_sets_raise_config_error_not_anything_else():
     """The whole-set validation answers bad shapes with ConfigError (what the node reports)."""
     rng = random.Random(7)
-    from auv_plant_sim.params import check_value, defaults
+    from auv_depth_control.parameters.schema import check_value, defaults
     for _ in range(400):
         p = defaults(CONTROLLER_PARAMS)
         name = rng.choice(list(SPECS))
         try:
             p[name] = check_value(SPECS[name], _random_value(rng, SPECS[name]))
+        except (ConfigError, TypeError, ValueError):
+            continue   # refused by the per-value check, as the node's on-set callback does
+        try:
             controller_from_params(p)
         except ConfigError:
-            pass
-        except (TypeError, ValueError):
-            pass   # refused by the type check before validation (as rclpy does)
+            pass       # anything else (a plain ValueError, a KeyError...) fails the test
 
 
 class Injector:
@@ -136,7 +141,7 @@ def test_bad_samples_over_dds_are_rejected_and_reported(ros_context, executor):
                             (9.0, 5.0, 0.0)):
         send(t, depth, pitch)
     assert wait_for(lambda: ctrl.autopilot.rejected_state == 4, 5.0, executor)
-    assert ctrl.autopilot._state[1] == 5.0
+    assert ctrl.autopilot.state.depth == 5.0
     assert wait_for(lambda: inj.out and inj.out[-1].rejected_state_samples == 4, 5.0,
                     executor)
     assert wait_for(lambda: any(kv.key == 'rejected_state_samples' and kv.value == '4'
@@ -162,7 +167,7 @@ def test_two_vehicles_in_namespaces_side_by_side(ros_context, executor):
     assert plant1.get_namespace() == '/auv1' and plant2.get_namespace() == '/auv2'
     # Both dive (0.9 m/s at most): after a few seconds each follows its own reference.
     assert wait_for(lambda: plant2.plant.state[1] > 4.0, 30.0, executor)
-    assert ctrl1.autopilot._sp[0] == 10.0 and ctrl2.autopilot._sp[0] == 20.0
+    assert ctrl1.autopilot.setpoint.depth == 10.0 and ctrl2.autopilot.setpoint.depth == 20.0
     assert plant1.plant.state[1] > 1.0
     assert ctrl1.autopilot.rejected_state == 0 and ctrl2.autopilot.rejected_state == 0
 

@@ -7,12 +7,15 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 from rclpy.node import Node
+from ros_helpers import AUTOPILOT_YAML, params_args, wait_for
 
 from auv_depth_control.controller_node import DepthControllerNode
+from auv_depth_control.runtime import CONTROL_QOS
 from auv_depth_control.setpoint_node import SetpointNode
 from auv_interfaces.msg import ControllerState, DepthPlaneState
-from auv_plant_sim.plant_sim_node import CONTROL_QOS
-from ros_helpers import AUTOPILOT_YAML, params_args, wait_for
+
+# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
+pytestmark = pytest.mark.timing
 
 TIMEOUT = 0.3      # s, watchdog.timeout
 SAFE = 0.05        # rad, failsafe.delta_s

@@ -18,12 +18,31 @@ goes through exactly what ran on the vehicle.
 
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 from auv_depth_control.dual_loop import DualLoopController, LoopOutput
 
-__all__ = ['Autopilot', 'StepResult', 'OK', 'WARN', 'ERROR']
+__all__ = ['Autopilot', 'StepResult', 'StateSample', 'SetpointSample', 'OK', 'WARN', 'ERROR']
 
 OK, WARN, ERROR = 0, 1, 2
+
+
+class StateSample(NamedTuple):
+    """The last accepted state sample (read-only view: ``Autopilot.state``)."""
+
+    stamp: float       # s
+    depth: float       # m, positive down
+    depth_rate: float  # m/s
+    pitch: float       # rad, positive nose up
+    pitch_rate: float  # rad/s
+
+
+class SetpointSample(NamedTuple):
+    """The setpoint in force (read-only view: ``Autopilot.setpoint``)."""
+
+    depth: float       # m, after clamping
+    depth_rate: float  # m/s
+    clamped: bool
 
 
 @dataclass
@@ -81,11 +100,11 @@ class Autopilot:
                 self._frozen_since = self._state[0]
             if stamp - self._frozen_since > s.frozen_timeout:
                 self.rejected_state += 1
-                self._state = (stamp,) + self._state[1:]
+                self._state = self._state._replace(stamp=stamp)
                 return f'depth frozen at {depth} m for more than {s.frozen_timeout} s'
         else:
             self._frozen_since = None
-        self._state = vals
+        self._state = StateSample(*vals)
         self._state_arrival = arrival
         return ''
 
@@ -100,13 +119,23 @@ class Autopilot:
             self.clamped_setpoint += 1
             depth = min(max(depth, s.setpoint_min_depth), s.setpoint_max_depth)
             depth_rate = 0.0
-        self._sp = (depth, 0.0 if depth_rate is None else depth_rate, clamped)
+        self._sp = SetpointSample(depth, 0.0 if depth_rate is None else depth_rate, clamped)
         self._sp_arrival = arrival
         return ''
 
     @property
     def has_state(self):
         return self._state is not None
+
+    @property
+    def state(self) -> StateSample | None:
+        """The last accepted state sample, or None before the first."""
+        return self._state
+
+    @property
+    def setpoint(self) -> SetpointSample | None:
+        """The setpoint in force (clamped), or None before the first."""
+        return self._sp
 
     def refresh_state_arrival(self, now):
         """Lockstep: the state being answered is current (the plant waits for the answer)."""

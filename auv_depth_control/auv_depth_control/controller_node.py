@@ -7,34 +7,31 @@ Subscribes ``state`` (DepthPlaneState) and ``depth_setpoint`` (DepthSetpoint); p
 ``trigger: timer`` runs the loop on a timer at ``rate_hz`` (real vehicles, wall-clock
 simulation). ``trigger: event`` runs one step on each accepted state sample with the latest
 setpoint (lowest state-to-command latency; the loop then runs at the state rate, which must
-match ``rate_hz``, the period the controller is discretized for). ``trigger: state`` runs one step per state sample once the setpoint of the same
-stamp is in (simulation-time lockstep: deterministic). In both modes a wall-clock watchdog
-publishes the failsafe command when the data goes stale, and control resumes by itself.
+match ``rate_hz``, the period the controller is discretized for). ``trigger: state`` runs one
+step per state sample once the setpoint of the same stamp is in (simulation-time lockstep:
+deterministic). In all modes a wall-clock watchdog publishes the failsafe command when the data
+goes stale, and control resumes by itself.
 """
 
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.node import Node
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.node import Node
 
 from auv_depth_control.autopilot import Autopilot, ERROR, OK, WARN
-from auv_depth_control.config import CONTROLLER_PARAMS, controller_from_params
-from auv_interfaces.msg import (ControllerState, DepthPlaneState, DepthSetpoint,
-                                SternPlaneCommand)
-from auv_plant_sim.params import ParamSpec
-from auv_plant_sim.plant_sim_node import CONTROL_QOS, stamp_to_sec
-from auv_plant_sim.node_runtime import run_node
-from auv_plant_sim.ros_params import ParameterSet
-
-NODE_PARAMS = CONTROLLER_PARAMS + (
-    ParamSpec('trigger', 'timer', 'timer (rate_hz) | event (a step on each state, latest '
-              'setpoint: lowest latency) | state (lockstep: a step per state once the setpoint '
-              'of its stamp is in)', choices=('timer', 'event', 'state'), read_only=True),
-    ParamSpec('diagnostics_period', 0.5, 'period of /diagnostics, s', 0.01, 60.0,
-              read_only=True),
+from auv_depth_control.lockstep import LockstepPairing
+from auv_depth_control.parameters.controller import controller_from_params, NODE_PARAMS
+from auv_depth_control.parameters.ros import ParameterSet
+from auv_depth_control.runtime import CONTROL_QOS, ns_to_stamp, run_node, stamp_to_ns, stamp_to_sec
+from auv_interfaces.msg import (
+    ControllerState,
+    DepthPlaneState,
+    DepthSetpoint,
+    SternPlaneCommand,
 )
+
 _LEVEL = {OK: DiagnosticStatus.OK, WARN: DiagnosticStatus.WARN, ERROR: DiagnosticStatus.ERROR}
 
 
@@ -49,9 +46,8 @@ class DepthControllerNode(Node):
         self.lockstep = p['trigger'] == 'state'
         self.event = p['trigger'] == 'event'
         self.status = None
-        self._pending = None      # lockstep: state stamp waiting for its setpoint
-        self._sp_stamp = None
-        self._last_cmd_stamp = None
+        self.pairing = LockstepPairing()
+        self._last_cmd_stamp = None   # ns
         self._last_cmd = None
         self.steps = 0
         log = self.get_logger()
@@ -84,10 +80,11 @@ class DepthControllerNode(Node):
     # -- inputs ----------------------------------------------------------------------------
     def _on_state(self, msg):
         stamp = stamp_to_sec(msg.header.stamp)
-        if self.lockstep and stamp == self._last_cmd_stamp and self._last_cmd is not None:
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        if self.lockstep and stamp_ns == self._last_cmd_stamp and self._last_cmd is not None:
             self.cmd_pub.publish(self._last_cmd)   # the plant re-sent: answer the same
             return
-        if self._pending is not None and msg.header.stamp == self._pending:
+        if self.lockstep and self.pairing.is_pending(stamp_ns):
             return   # re-sent while we wait for its setpoint
         age = None if self.lockstep else \
             self.get_clock().now().nanoseconds * 1e-9 - stamp
@@ -97,8 +94,7 @@ class DepthControllerNode(Node):
             self.get_logger().warn(f'state rejected: {reason}', throttle_duration_sec=2.0)
             return
         if self.lockstep:
-            self._pending = msg.header.stamp
-            self._try_lockstep()
+            self._answer(self.pairing.offer_state(stamp_ns), msg.header.stamp)
         elif self.event:
             self._control(self.get_clock().now().to_msg())
 
@@ -108,19 +104,16 @@ class DepthControllerNode(Node):
         if reason:
             self.get_logger().warn(f'setpoint refused: {reason}', throttle_duration_sec=2.0)
             return
-        self._sp_stamp = stamp_to_sec(msg.header.stamp)
         if self.lockstep:
-            self._try_lockstep()
+            self._answer(self.pairing.offer_setpoint(stamp_to_ns(msg.header.stamp)))
 
-    def _try_lockstep(self):
-        if self._pending is None or self._sp_stamp is None:
+    def _answer(self, stamp_ns, stamp=None):
+        """Lockstep: control for the state stamped ``stamp_ns`` once the pairing allows."""
+        if stamp_ns is None:
             return
-        if self._sp_stamp + 1e-9 < stamp_to_sec(self._pending):
-            return   # wait for the setpoint of this instant
-        stamp, self._pending = self._pending, None
         # The plant is blocked waiting for this answer: its state is current by construction.
         self.autopilot.refresh_state_arrival(time.monotonic())
-        self._control(stamp)
+        self._control(stamp if stamp is not None else ns_to_stamp(stamp_ns))
 
     # -- output ----------------------------------------------------------------------------
     def _on_timer(self):
@@ -149,7 +142,7 @@ class DepthControllerNode(Node):
         cmd.header.stamp = stamp
         cmd.delta_s = r.delta_s
         self.cmd_pub.publish(cmd)
-        self._last_cmd_stamp, self._last_cmd = stamp_to_sec(stamp), cmd
+        self._last_cmd_stamp, self._last_cmd = stamp_to_ns(stamp), cmd
         self.state_pub.publish(self._state_msg(stamp, r))
 
     def _state_msg(self, stamp, r):

@@ -18,10 +18,10 @@ PID re-bases its integral on a gain change; the delta_s rate limit bounds what i
 from dataclasses import dataclass, field, replace
 import math
 
-from auv_depth_control.fuzzy import PAPER_FUZZY, controller_from_dict
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.fuzzy import controller_from_dict, PAPER_FUZZY
 from auv_depth_control.lead import LeadCompensator, LeadConfig
 from auv_depth_control.pid import Pid, PidGains
-from auv_plant_sim.model import ConfigError
 
 __all__ = ['MODES', 'DualLoopConfig', 'DualLoopController', 'LoopOutput']
 

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from auv_plant_sim.model import ConfigError
+from auv_depth_control.exceptions import ConfigError
 
 __all__ = ['MembershipFunction', 'FuzzyVariable', 'MamdaniController', 'FuzzyResult',
            'MF_KINDS', 'paper_controller', 'PAPER_FUZZY', 'controller_from_dict',

@@ -5,7 +5,7 @@ import math
 
 from scipy.signal import cont2discrete
 
-from auv_plant_sim.model import ConfigError
+from auv_depth_control.exceptions import ConfigError
 
 __all__ = ['LeadConfig', 'LeadCompensator']
 

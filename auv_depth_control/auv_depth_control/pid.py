@@ -12,7 +12,7 @@ integral is pulled back by (u_sat - u) / tracking_time).
 from dataclasses import dataclass
 import math
 
-from auv_plant_sim.model import ConfigError
+from auv_depth_control.exceptions import ConfigError
 
 __all__ = ['PidGains', 'Pid', 'ANTI_WINDUP']
 

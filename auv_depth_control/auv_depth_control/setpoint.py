@@ -3,7 +3,7 @@
 from dataclasses import dataclass
 import math
 
-from auv_plant_sim.model import ConfigError
+from auv_depth_control.exceptions import ConfigError
 
 __all__ = ['PROFILES', 'SetpointConfig', 'SetpointGenerator']
 

@@ -11,20 +11,11 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_system_default
 from rosgraph_msgs.msg import Clock
 
-from auv_depth_control.config import SETPOINT_PARAMS, setpoint_from_params
+from auv_depth_control.parameters.ros import ParameterSet
+from auv_depth_control.parameters.setpoint import NODE_PARAMS, setpoint_from_params
+from auv_depth_control.runtime import CONTROL_QOS, run_node, stamp_to_sec
 from auv_depth_control.setpoint import SetpointGenerator
 from auv_interfaces.msg import DepthSetpoint
-from auv_plant_sim.params import ParamSpec
-from auv_plant_sim.plant_sim_node import CONTROL_QOS, stamp_to_sec
-from auv_plant_sim.node_runtime import run_node
-from auv_plant_sim.ros_params import ParameterSet
-
-NODE_PARAMS = SETPOINT_PARAMS + (
-    ParamSpec('trigger', 'timer', 'timer (publish_rate_hz) | clock (one per /clock message)',
-              choices=('timer', 'clock'), read_only=True),
-    ParamSpec('time_origin', 0.0, 'clock time that counts as t = 0 of the profile, s; '
-              'negative = the node\'s start time', -1.0, 1e12, read_only=True),
-)
 
 
 class SetpointNode(Node):

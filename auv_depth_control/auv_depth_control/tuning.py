@@ -20,8 +20,8 @@ import sys
 import numpy as np
 from scipy import signal
 
+from auv_depth_control.model import model_from_preset, PRESETS
 from auv_depth_control.pid import PidGains
-from auv_plant_sim.model import PRESETS, model_from_preset
 
 __all__ = ['ZnResult', 'reaction_curve', 'ultimate_gain', 'tune', 'inner_closed_loop_tf',
            'outer_open_loop_tf', 'simulate_outer_p', 'main']

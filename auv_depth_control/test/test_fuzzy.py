@@ -20,9 +20,14 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
-from auv_depth_control.fuzzy import (FuzzyVariable, MamdaniController, PAPER_FUZZY,
-                                     controller_from_dict, paper_controller)
-from auv_plant_sim.model import ConfigError
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.fuzzy import (
+    controller_from_dict,
+    FuzzyVariable,
+    MamdaniController,
+    paper_controller,
+    PAPER_FUZZY,
+)
 
 EXACT = 1e-12
 

@@ -12,8 +12,8 @@ from numpy.testing import assert_allclose
 import pytest
 from scipy.signal import dfreqresp, lfilter
 
+from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.lead import LeadCompensator, LeadConfig
-from auv_plant_sim.model import ConfigError
 
 CASES = [  # (K, T, alpha, dt)
     (1.0, 2.0, 0.1, 0.02),

@@ -13,9 +13,9 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
-from auv_depth_control.metrics import step_metrics
+from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.pid import ANTI_WINDUP, Pid, PidGains
-from auv_plant_sim.model import ConfigError
+from auv_plant_sim.studies.metrics import step_metrics
 
 
 def _warm(gains=PidGains(kp=1.0, ki=0.5, kd=0.2, derivative_filter=0.05)):

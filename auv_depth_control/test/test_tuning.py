@@ -13,8 +13,9 @@ from numpy.testing import assert_allclose
 import pytest
 import yaml
 
-from auv_depth_control import config, tuning
-from auv_plant_sim.model import PRESETS, model_from_preset
+from auv_depth_control import tuning
+from auv_depth_control.model import model_from_preset, PRESETS
+from auv_depth_control.parameters import controller as config
 
 
 @pytest.fixture(scope='module')

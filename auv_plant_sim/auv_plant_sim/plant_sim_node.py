@@ -10,35 +10,21 @@ Subscribes ``delta_s_cmd`` (auv_interfaces/SternPlaneCommand, last value held) a
   as fast as the loop allows: a run does not depend on machine load. If no command for t_k
   arrives within ``sim.lockstep_timeout`` (wall s) it re-sends /clock and the state, up to
   three times (for ever before the first answer), then steps with the last command held (a
-  dead controller does not stop the world). It starts once ``sim.wait_for_subscribers`` subscribers take the state, a controller
-  publishes delta_s_cmd and someone takes /clock.
+  dead controller does not stop the world). It starts once ``sim.wait_for_subscribers``
+  subscribers take the state, a controller publishes delta_s_cmd and someone takes /clock.
 """
 
 import time
 
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy, qos_profile_system_default
-from rclpy.time import Time
+from rclpy.qos import qos_profile_system_default
 from rosgraph_msgs.msg import Clock
 
+from auv_depth_control.parameters.ros import ParameterSet
+from auv_depth_control.runtime import CONTROL_QOS, run_node, sec_to_stamp, stamp_to_sec
 from auv_interfaces.msg import DepthPlaneState, SternPlaneCommand
-from auv_plant_sim.params import PLANT_PARAMS, plant_from_params
-from auv_plant_sim.node_runtime import run_node
-from auv_plant_sim.ros_params import ParameterSet
+from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
 from auv_plant_sim.simulator import DepthPlanePlant
-
-# Reliable, keep last 100: a reliable publisher matches reliable and best-effort subscribers,
-# and a reliable reader (a recorder, a plot) that falls up to 100 samples behind loses none.
-CONTROL_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                         history=HistoryPolicy.KEEP_LAST)
-
-
-def stamp_to_sec(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def sec_to_stamp(t):
-    return Time(nanoseconds=int(round(t * 1e9))).to_msg()
 
 
 class PlantSimNode(Node):

@@ -9,7 +9,8 @@ import math
 
 import numpy as np
 
-from auv_plant_sim.model import ConfigError, PlantModel, discretize_zoh
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.model import discretize_zoh, PlantModel
 
 __all__ = ['ActuatorConfig', 'DisturbanceConfig', 'NoiseConfig', 'Measurement', 'DepthPlanePlant']
 

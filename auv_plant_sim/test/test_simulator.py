@@ -12,9 +12,14 @@ from numpy.testing import assert_allclose
 import pytest
 from scipy.integrate import solve_ivp
 
-from auv_plant_sim.model import ConfigError, model_from_preset
-from auv_plant_sim.simulator import (ActuatorConfig, DepthPlanePlant, DisturbanceConfig,
-                                     NoiseConfig)
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.model import model_from_preset
+from auv_plant_sim.simulator import (
+    ActuatorConfig,
+    DepthPlanePlant,
+    DisturbanceConfig,
+    NoiseConfig,
+)
 
 MODEL = model_from_preset('table1')
 

@@ -17,14 +17,12 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
+from auv_depth_control.exceptions import ConfigError
+
 __all__ = [
-    'ConfigError', 'PlantModel', 'PRESETS', 'DEFAULT_PRESET', 'model_from_preset',
+    'PlantModel', 'PRESETS', 'DEFAULT_PRESET', 'model_from_preset',
     'model_from_coefficients', 'model_from_matrices', 'discretize_zoh',
 ]
-
-
-class ConfigError(ValueError):
-    """A configuration value is invalid; the message starts with the parameter name."""
 
 
 def _finite(name, value):

@@ -31,8 +31,15 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_system_default
 from rosgraph_msgs.msg import Clock
 
-from auv_depth_control.bag_common import (BagError, bag_summary, message_class, open_reader,
-                                          qos_from_rosbags, reindex, split_ros_args)
+from auv_depth_control.bag.definitions import message_class
+from auv_depth_control.bag.storage import (
+    bag_summary,
+    open_reader,
+    qos_from_rosbags,
+    reindex,
+)
+from auv_depth_control.exceptions import BagError
+from auv_depth_control.runtime import split_ros_args
 
 __all__ = ['BagPlayer', 'main']
 
@@ -157,7 +164,7 @@ def _parser():
     g = p.add_mutually_exclusive_group()
     g.add_argument('--info', action='store_true', help='print what the bag holds and exit')
     g.add_argument('--reindex', action='store_true',
-                   help='rebuild the bag\'s metadata (after a killed recorder) and exit')
+                   help="rebuild the bag's metadata (after a killed recorder) and exit")
     return p
 
 

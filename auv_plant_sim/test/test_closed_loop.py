@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from auv_depth_control.config import default_controller_config
 from auv_depth_control.dual_loop import DualLoopController, MODES
-from auv_depth_control.scenarios import PAPER_SCENARIOS, run_scenario
-from auv_plant_sim.model import model_from_preset
+from auv_depth_control.model import model_from_preset
+from auv_depth_control.parameters.controller import paper_controller_config
 from auv_plant_sim.simulator import DepthPlanePlant, DisturbanceConfig, NoiseConfig
+from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS, run_scenario
 
 MODEL = model_from_preset('table1')
 DT = 0.02   # the schema's default control rate, 50 Hz
@@ -47,7 +47,7 @@ def _loop(ctrl, plant, z_ref, steps, on_step=None):
 @pytest.mark.parametrize('mode', MODES)
 def test_deeper_setpoint_gives_positive_delta_s_and_dives(mode):
     """z_ref below the vehicle: nose-down pitch reference, delta_s > 0 first, depth increases."""
-    ctrl = DualLoopController(default_controller_config(mode=mode), DT)
+    ctrl = DualLoopController(paper_controller_config(mode=mode), DT)
     d0 = ctrl.update(10.0, 0.0, 0.0)
     assert d0 > 0.0
     assert ctrl.last.pitch_reference < 0.0 and ctrl.last.depth_error == 10.0
@@ -60,7 +60,7 @@ def test_deeper_setpoint_gives_positive_delta_s_and_dives(mode):
 @pytest.mark.parametrize('mode', MODES)
 def test_shallower_setpoint_gives_negative_delta_s(mode):
     """z_ref above the vehicle: nose-up pitch reference and delta_s < 0 first."""
-    ctrl = DualLoopController(default_controller_config(mode=mode), DT)
+    ctrl = DualLoopController(paper_controller_config(mode=mode), DT)
     assert ctrl.update(0.0, 10.0, 0.0) < 0.0
     assert ctrl.last.pitch_reference > 0.0
 
@@ -68,7 +68,7 @@ def test_shallower_setpoint_gives_negative_delta_s(mode):
 # --- limits ----------------------------------------------------------------------------------
 
 def _pitch_limited_run(mode):
-    ctrl = DualLoopController(default_controller_config(mode=mode, pitch_limit=0.1), DT)
+    ctrl = DualLoopController(paper_controller_config(mode=mode, pitch_limit=0.1), DT)
     flags = []
     _, refs = _loop(ctrl, DepthPlanePlant(MODEL, DT), 10.0, int(30.0 / DT),
                     on_step=lambda k, c, p: flags.append(c.last.pitch_reference_saturated))
@@ -95,7 +95,7 @@ def test_delta_s_amplitude_and_rate_limits_on_a_long_random_run():
     """|delta_s| <= delta_limit and |change| <= delta_rate_limit dt at every step of a 300 s
     run with random setpoints, noisy depth and mode switches; both limits are reached."""
     limit, rate = 0.3, 0.5
-    cfg = default_controller_config(delta_limit=limit, delta_rate_limit=rate)
+    cfg = paper_controller_config(delta_limit=limit, delta_rate_limit=rate)
     ctrl = DualLoopController(cfg, DT)
     plant = DepthPlanePlant(MODEL, DT, noise=NoiseConfig(depth_std=0.05, seed=4))
     rng = np.random.default_rng(9)
@@ -128,7 +128,7 @@ SMOOTH = 0.01
 
 
 def _switch_run(old, new, t_switch):
-    ctrl = DualLoopController(default_controller_config(mode=old), DT)
+    ctrl = DualLoopController(paper_controller_config(mode=old), DT)
     plant = DepthPlanePlant(MODEL, DT)
     k0 = int(round(t_switch / DT))
     fresh = {}
@@ -136,7 +136,7 @@ def _switch_run(old, new, t_switch):
     def switch(k, c, p):
         if k == k0:
             m = p.measure()
-            f = DualLoopController(default_controller_config(mode=new), DT)
+            f = DualLoopController(paper_controller_config(mode=new), DT)
             f.update(10.0, m.depth, m.pitch)
             fresh['pitch_reference'] = f.last.pitch_reference
             fresh['delta_s'] = f.last.delta_s
@@ -172,8 +172,8 @@ NEW_GAINS = {'inner_pid.kp': 15.0, 'inner_pid.ki': 4.0, 'inner_pid.kd': 3.0,
 def test_reconfigure_keeps_delta_s_and_pitch_reference_continuous(mode):
     """New inner, outer, lead and fuzzy gains 20 s into a step: neither delta_s nor
     pitch_reference jumps, although the new gains alone would move delta_s by > 0.1 rad."""
-    new = default_controller_config(mode=mode, **NEW_GAINS)
-    ctrl = DualLoopController(default_controller_config(mode=mode), DT)
+    new = paper_controller_config(mode=mode, **NEW_GAINS)
+    ctrl = DualLoopController(paper_controller_config(mode=mode), DT)
     plant = DepthPlanePlant(MODEL, DT)
     k0 = int(20.0 / DT)
     fresh = []
@@ -198,7 +198,7 @@ def test_reconfigure_keeps_delta_s_and_pitch_reference_continuous(mode):
 def test_non_finite_input_raises_and_leaves_state_unchanged(arg, bad):
     """A non-finite input raises ValueError; afterwards the controller behaves exactly like an
     untouched copy."""
-    ctrl = DualLoopController(default_controller_config(), DT)
+    ctrl = DualLoopController(paper_controller_config(), DT)
     plant = DepthPlanePlant(MODEL, DT)
     _loop(ctrl, plant, 10.0, 300)
     twin = copy.deepcopy(ctrl)
@@ -222,7 +222,7 @@ HEAVE = 0.05   # m/s, constant sinking
 def _heave_error(**overrides):
     scenario = replace(PAPER_SCENARIOS['step_pos'],
                        disturbance=DisturbanceConfig(heave_rate=HEAVE))
-    s = run_scenario(scenario, default_controller_config(**overrides), MODEL)
+    s = run_scenario(scenario, paper_controller_config(**overrides), MODEL)
     tail = s['t'] >= 110.0
     return s['depth_setpoint'][tail] - s['depth_true'][tail]
 
@@ -230,7 +230,7 @@ def _heave_error(**overrides):
 def test_heave_leaves_the_paper_fuzzy_lead_with_a_steady_error():
     """Under heave the paper-faithful fuzzy_lead settles with the error e_ss its fuzzy map
     needs to hold the trim pitch theta = w / U: -K u_gain F(e_gain e_ss, 0) = w / U."""
-    cfg = default_controller_config()
+    cfg = paper_controller_config()
     assert cfg.mode == 'fuzzy_lead' and cfg.fuzzy_integral_gain == 0.0
     e = _heave_error()
     u = -MODEL.coefficients[3]
@@ -250,7 +250,7 @@ def test_fuzzy_integral_action_removes_the_heave_error():
 
 def test_hold_resets_and_resumes_from_the_held_command():
     """hold(delta_s) clears the loop state; with a rate limit control resumes from it."""
-    cfg = default_controller_config(delta_rate_limit=0.5)
+    cfg = paper_controller_config(delta_rate_limit=0.5)
     ctrl = DualLoopController(cfg, DT)
     _loop(ctrl, DepthPlanePlant(MODEL, DT), 10.0, 200)
     ctrl.hold(0.2)

@@ -1,30 +1,32 @@
 """ROS side of the parameter schemas: declare from ``ParamSpec`` lists, validate changes whole.
 
-Shared by the nodes of both Python packages. A change is merged into the current values and
-the merged set is validated by the node's ``build`` function; a ConfigError refuses the change
-with its reason and the old values stay in force.
+Shared by the nodes of both Python packages (the plant simulator stands on this package). A
+change is validated as a whole in the on-set callback and applied in the post-set callback.
 """
 
 import sys
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              ParameterException)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterException,
+)
 from rclpy.parameter import Parameter
 
-from auv_plant_sim.model import ConfigError
-from auv_plant_sim.params import check_value
+from auv_depth_control.exceptions import ConfigError, StartupError
+from auv_depth_control.parameters.schema import check_value
 
 __all__ = ['declare', 'ParameterSet', 'StartupError', 'exit_on_bad_parameters']
 
 _TYPES = {'bool': Parameter.Type.BOOL, 'int': Parameter.Type.INTEGER,
           'float': Parameter.Type.DOUBLE, 'str': Parameter.Type.STRING,
           'float_list': Parameter.Type.DOUBLE_ARRAY, 'str_list': Parameter.Type.STRING_ARRAY}
-
-
-class StartupError(RuntimeError):
-    """A node cannot start with its parameters; the message is one line naming the parameter."""
 
 
 def _descriptor(spec):
@@ -64,11 +66,15 @@ def _one_line(e):
 
 
 class ParameterSet:
-    """Current values plus whole-set validation of runtime changes.
+    """Current values plus whole-set validation of runtime changes: validate, then apply.
 
     ``build(values)`` turns a complete value dict into the node's configuration (raising
-    ConfigError); ``apply(built)`` puts it in force. Both run inside the set-parameters
-    callback, so an accepted change is in force when the service call returns.
+    ConfigError); ``apply(built)`` puts it in force. The on-set callback merges a change into
+    the current values and builds the merged set, refusing the whole change with its reason
+    when anything is wrong (the old values stay in force); the post-set callback, which rclpy
+    runs only once every on-set callback has accepted and the values are stored, applies it.
+    So a later refusal never leaves the node different from its parameters, and an accepted
+    change is in force when the service call returns.
     """
 
     def __init__(self, node, specs, build, apply):
@@ -79,14 +85,19 @@ class ParameterSet:
             self.built = build(dict(self.values))
         except ConfigError as e:
             raise StartupError(str(e)) from None
+        self._candidate = None
         node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._post_set)
 
     def _on_set(self, params):
+        self._candidate = None
         merged = dict(self.values)
+        ours = False
         for p in params:
             spec = self.specs.get(p.name)
             if spec is None:
                 continue   # not ours (use_sim_time and friends): rclpy handles them
+            ours = True
             if spec.read_only:
                 return SetParametersResult(successful=False,
                                            reason=f'{p.name}: read-only, set it at start')
@@ -94,15 +105,22 @@ class ParameterSet:
                 merged[p.name] = check_value(spec, p.value)
             except (ConfigError, TypeError, ValueError) as e:
                 return SetParametersResult(successful=False, reason=_one_line(e))
+        if not ours:
+            return SetParametersResult(successful=True)
         try:
             built = self.build(dict(merged))
         except ConfigError as e:
             return SetParametersResult(successful=False, reason=_one_line(e))
         except (TypeError, ValueError, KeyError, IndexError) as e:
             return SetParametersResult(successful=False, reason=f'invalid change: {e}')
-        self.values, self.built = merged, built
-        self.apply(built)
+        self._candidate = (merged, built)
         return SetParametersResult(successful=True)
+
+    def _post_set(self, params):
+        if self._candidate is None or not any(p.name in self.specs for p in params):
+            return
+        (self.values, self.built), self._candidate = self._candidate, None
+        self.apply(self.built)
 
 
 def exit_on_bad_parameters(node_name, error):

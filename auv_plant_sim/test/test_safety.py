@@ -13,13 +13,18 @@ Families:
 
 import math
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import pytest
 
 from auv_depth_control.autopilot import Autopilot, ERROR, OK
-from auv_depth_control.config import CONTROLLER_PARAMS, controller_from_params
-from auv_plant_sim.model import ConfigError, model_from_preset
-from auv_plant_sim.params import defaults
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.model import model_from_preset
+from auv_depth_control.parameters.controller import (
+    controller_from_params,
+    CONTROLLER_PARAMS,
+)
+from auv_depth_control.parameters.schema import defaults
 from auv_plant_sim.simulator import DepthPlanePlant
 
 DT = 0.02
@@ -113,7 +118,7 @@ def test_stamps_going_back_and_duplicates_are_rejected():
     assert 'not newer' in ap.on_state(1.0, 6.0, 0.0, 0.0, 0.0, arrival=1.0)
     assert 'not newer' in ap.on_state(0.5, 7.0, 0.0, 0.0, 0.0, arrival=1.0)
     assert ap.rejected_state == 2
-    assert ap._state[1] == 5.0
+    assert ap.state.depth == 5.0
 
 
 def test_persistent_bad_input_trips_the_failsafe():
@@ -155,9 +160,9 @@ def test_setpoints_clamped_and_nan_refused():
     assert ap.on_setpoint(80.0, None, arrival=0.0) == ''
     assert ap.clamped_setpoint == 1
     assert ap.step(0.0).depth_setpoint == 50.0
-    assert ap.on_setpoint(-3.0, None, arrival=0.0) == '' and ap._sp[0] == 1.0
+    assert ap.on_setpoint(-3.0, None, arrival=0.0) == '' and ap.setpoint.depth == 1.0
     assert 'non-finite' in ap.on_setpoint(math.nan, None, arrival=0.0)
-    assert ap.rejected_setpoint == 1 and ap._sp[0] == 1.0
+    assert ap.rejected_setpoint == 1 and ap.setpoint.depth == 1.0
 
 
 def test_depth_envelope_failsafe_surfaces_whatever_the_setpoint():
@@ -200,4 +205,4 @@ def test_state_too_old_on_arrival_is_rejected():
     ap, _ = make(**{'state.max_age': 0.2})
     assert ap.on_state(0.0, 5.0, 0.0, 0.0, 0.0, arrival=0.0, age=0.01) == ''
     assert 'old on arrival' in ap.on_state(0.1, 6.0, 0.0, 0.0, 0.0, arrival=2.0, age=1.9)
-    assert ap.rejected_state == 1 and ap._state[1] == 5.0
+    assert ap.rejected_state == 1 and ap.state.depth == 5.0

@@ -66,10 +66,21 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rosbags.rosbag2 import Writer, WriterError
 
-from auv_depth_control.bag_common import (DEFAULT_TOPICS, STORAGES, BagError, flush_writer,
-                                          has_leading_stamp, leading_stamp_ns, message_class,
-                                          message_definition, qos_to_rosbags, split_ros_args,
-                                          type_hash)
+from auv_depth_control.bag.definitions import (
+    has_leading_stamp,
+    leading_stamp_ns,
+    message_class,
+    message_definition,
+    type_hash,
+)
+from auv_depth_control.bag.storage import (
+    DEFAULT_TOPICS,
+    flush_writer,
+    qos_to_rosbags,
+    STORAGES,
+)
+from auv_depth_control.exceptions import BagError
+from auv_depth_control.runtime import split_ros_args
 
 __all__ = ['BagRecorder', 'main']
 STAMPS = ('receive', 'header')
@@ -197,7 +208,7 @@ class BagRecorder(Node):
         qos.durability = DurabilityPolicy.VOLATILE   # no replay of what was recorded already
         self.destroy_subscription(ch.subscription)
         ch.subscription = self.create_subscription(ch.msg_class, ch.topic, ch, qos, raw=True)
-        self.get_logger().info(f're-subscribed {ch.topic} with the publishers\' QoS')
+        self.get_logger().info(f"re-subscribed {ch.topic} with the publishers' QoS")
 
     def _write(self, ch, data, info):
         if self.writer is None:

@@ -1,4 +1,4 @@
-"""Parameter schemas of the controller and setpoint nodes and their mapping to core objects.
+"""Parameter schema of the depth_controller node and its mapping to the core objects.
 
 Each parameter is declared once here (name, default, description, bounds); the nodes declare
 them from these lists and ``config/*.yaml`` sets them. ``controller_from_params`` validates a
@@ -8,16 +8,15 @@ complete set as a whole and raises ConfigError('<parameter>: <reason>').
 from dataclasses import dataclass
 import math
 
-from auv_depth_control.dual_loop import MODES, DualLoopConfig
+from auv_depth_control.dual_loop import DualLoopConfig, MODES
+from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.fuzzy import MF_KINDS, PAPER_FUZZY
 from auv_depth_control.lead import LeadConfig
+from auv_depth_control.parameters.schema import defaults, INF, ParamSpec
 from auv_depth_control.pid import ANTI_WINDUP, PidGains
-from auv_depth_control.setpoint import PROFILES, SetpointConfig
-from auv_plant_sim.model import ConfigError
-from auv_plant_sim.params import INF, ParamSpec
 
-__all__ = ['CONTROLLER_PARAMS', 'SETPOINT_PARAMS', 'NodeSettings', 'controller_from_params',
-           'setpoint_from_params', 'default_controller_config']
+__all__ = ['CONTROLLER_PARAMS', 'NODE_PARAMS', 'NodeSettings', 'controller_from_params',
+           'default_controller_config', 'paper_controller_config']
 
 # Ziegler-Nichols gains for the table1 preset (zn_tune --preset table1), rounded.
 _ZN_INNER = dict(kp=9.602, ki=10.52, kd=2.191, derivative_filter=0.02282)
@@ -47,7 +46,7 @@ def _fuzzy_var_specs(var, unit):
         ParamSpec(f'fuzzy.{var}.types', list(d['types']), 'one type per set: '
                   + ', '.join(sorted(MF_KINDS)), choices=tuple(sorted(MF_KINDS))),
         ParamSpec(f'fuzzy.{var}.points', list(d['points']),
-                  'the sets\' points in order (triangle 3, trapezoid 4, shoulders 2)'),
+                  "the sets' points in order (triangle 3, trapezoid 4, shoulders 2)"),
     )
 
 
@@ -100,6 +99,16 @@ CONTROLLER_PARAMS = (
               -INF, INF),
     ParamSpec('setpoint.max_depth', 100.0, 'setpoints are clamped to at most this, m',
               -INF, INF),
+)
+
+
+# Settings of the node itself (how it runs), beside the control law's parameters.
+NODE_PARAMS = CONTROLLER_PARAMS + (
+    ParamSpec('trigger', 'timer', 'timer (rate_hz) | event (a step on each state, latest '
+              'setpoint: lowest latency) | state (lockstep: a step per state once the setpoint '
+              'of its stamp is in)', choices=('timer', 'event', 'state'), read_only=True),
+    ParamSpec('diagnostics_period', 0.5, 'period of /diagnostics, s', 0.01, 60.0,
+              read_only=True),
 )
 
 
@@ -177,37 +186,21 @@ def controller_from_params(p):
     return cfg, s
 
 
-SETPOINT_PARAMS = (
-    ParamSpec('profile', 'steps', ' | '.join(PROFILES), choices=PROFILES),
-    ParamSpec('publish_rate_hz', 50.0, 'setpoint publication rate, Hz', 0.1, 1000.0,
-              read_only=True),
-    ParamSpec('initial_depth', 0.0, 'reference before the first step, m', -INF, INF),
-    ParamSpec('step_times', [0.0], 'step times, s (increasing)', 0.0, INF),
-    ParamSpec('step_depths', [10.0], 'depth after each step time, m', -INF, INF),
-    ParamSpec('sine.offset', 10.0, 'sinusoid mean depth, m', -INF, INF),
-    ParamSpec('sine.amplitude', 5.0, 'sinusoid amplitude, m', 0.0, INF),
-    ParamSpec('sine.period', 60.0, 'sinusoid period, s', 1e-3, INF),
-    ParamSpec('max_rate', 0.0, 'rate limit of the reference, m/s (0 = off)', 0.0, INF),
-    ParamSpec('min_depth', 0.0, 'references are clamped to at least this, m', -INF, INF),
-    ParamSpec('max_depth', 100.0, 'references are clamped to at most this, m', -INF, INF),
-    ParamSpec('publish_rate', True, 'fill depth_rate (feed-forward) in DepthSetpoint'),
-)
-
-
 def default_controller_config(**overrides):
     """The schema defaults (= config/autopilot.yaml) as a DualLoopConfig, with overrides given
     by parameter name, e.g. ``default_controller_config(mode='pid')``."""
-    from auv_plant_sim.params import defaults
     p = defaults(CONTROLLER_PARAMS)
     for k, v in overrides.items():
         p[k.replace('__', '.')] = v
     return controller_from_params(p)[0]
 
 
-def setpoint_from_params(p):
-    return SetpointConfig(
-        profile=p['profile'], initial_depth=p['initial_depth'],
-        step_times=tuple(p['step_times']), step_depths=tuple(p['step_depths']),
-        sine_offset=p['sine.offset'], sine_amplitude=p['sine.amplitude'],
-        sine_period=p['sine.period'], max_rate=p['max_rate'], min_depth=p['min_depth'],
-        max_depth=p['max_depth'])
+def paper_controller_config(**overrides):
+    """The paper's configuration (config/paper.yaml) as a DualLoopConfig, with overrides given
+    by parameter name as in ``default_controller_config``."""
+    from auv_depth_control.parameters.files import find_config
+    from auv_depth_control.parameters.schema import load_yaml_params
+    p = load_yaml_params([find_config('paper.yaml')], 'depth_controller', CONTROLLER_PARAMS)
+    for k, v in overrides.items():
+        p[k.replace('__', '.')] = v
+    return controller_from_params(p)[0]

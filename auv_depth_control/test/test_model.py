@@ -1,4 +1,4 @@
-"""Tests of the depth-plane model (auv_plant_sim.model).
+"""Tests of the depth-plane model (auv_depth_control.model).
 
 Families: presets (the three descriptions of the paper's plant), matrices (structural
 validation of model_from_matrices), discretization (ZOH against an ODE solver), scaling
@@ -11,9 +11,15 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.signal import ss2tf
 
-from auv_plant_sim.model import (ConfigError, PRESETS, PlantModel, discretize_zoh,
-                                 model_from_coefficients, model_from_matrices,
-                                 model_from_preset)
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.model import (
+    discretize_zoh,
+    model_from_coefficients,
+    model_from_matrices,
+    model_from_preset,
+    PlantModel,
+    PRESETS,
+)
 from auv_plant_sim.simulator import DepthPlanePlant
 
 # Table 1 of the paper: Iyy, M_qdot, M_q, M_theta, M_delta_s, and the forward speed U.

@@ -20,8 +20,9 @@ import time
 import yaml
 
 from auv_depth_control.dual_loop import MODES
-from auv_depth_control.scenarios import PAPER_SCENARIOS, scenario_parameters
-from auv_plant_sim.model import PRESETS
+from auv_depth_control.model import PRESETS
+from auv_depth_control.parameters.files import find_config
+from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS, scenario_parameters
 
 __all__ = ['run_one', 'main']
 
@@ -29,16 +30,6 @@ __all__ = ['run_one', 'main']
 def executable(package, name):
     from ament_index_python.packages import get_package_prefix
     return os.path.join(get_package_prefix(package), 'lib', package, name)
-
-
-def config_dir():
-    """config/ of the source tree (the packages are installed with symlinks into it)."""
-    here = os.path.dirname(os.path.realpath(__file__))
-    for root in (os.environ.get('AUV_CONFIG_DIR'), os.path.join(here, '..', '..', 'config'),
-                 os.path.join(os.getcwd(), 'config')):
-        if root and os.path.isfile(os.path.join(root, 'autopilot.yaml')):
-            return os.path.abspath(root)
-    raise FileNotFoundError('config/autopilot.yaml not found: set AUV_CONFIG_DIR')
 
 
 def _stop(proc, sig, timeout):
@@ -82,9 +73,8 @@ def run_one(preset, mode, scenario, out, domain_id, storage='mcap', timeout=300.
     os.makedirs(os.path.dirname(run_yaml), exist_ok=True)
     with open(run_yaml, 'w') as f:
         yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}, f)
-    cfg = config_dir()
-    args = ['--ros-args', '--params-file', os.path.join(cfg, 'autopilot.yaml'),
-            '--params-file', os.path.join(cfg, 'sim_lockstep.yaml'), '--params-file', run_yaml]
+    args = ['--ros-args', '--params-file', find_config('paper.yaml'),
+            '--params-file', find_config('sim_lockstep.yaml'), '--params-file', run_yaml]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     procs = {}
@@ -150,7 +140,7 @@ def main(argv=None):
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         bags = list(pool.map(one, range(len(runs))))
     print('writing the report ...', flush=True)
-    from auv_depth_control.report import write_report
+    from auv_plant_sim.studies.report import write_report
     elapsed = time.monotonic() - t_all
     write_report(bags, out, robustness=not args.no_robustness,
                  extra=f'Experiment wall time: {elapsed:.0f} s for {len(runs)} runs.')

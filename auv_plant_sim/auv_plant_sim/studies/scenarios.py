@@ -12,12 +12,21 @@ import math
 import numpy as np
 
 from auv_depth_control.dual_loop import DualLoopController
-from auv_depth_control.metrics import (actuator_metrics, disturbance_metrics, error_integrals,
-                                       sinusoid_metrics, step_metrics)
+from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.setpoint import SetpointConfig, SetpointGenerator
-from auv_plant_sim.model import ConfigError
-from auv_plant_sim.simulator import (ActuatorConfig, DepthPlanePlant, DisturbanceConfig,
-                                     NoiseConfig)
+from auv_plant_sim.simulator import (
+    ActuatorConfig,
+    DepthPlanePlant,
+    DisturbanceConfig,
+    NoiseConfig,
+)
+from auv_plant_sim.studies.metrics import (
+    actuator_metrics,
+    disturbance_metrics,
+    error_integrals,
+    sinusoid_metrics,
+    step_metrics,
+)
 
 __all__ = ['Scenario', 'PAPER_SCENARIOS', 'ROBUSTNESS_CASES', 'run_scenario',
            'scenario_metrics', 'scenario_parameters', 'SERIES']

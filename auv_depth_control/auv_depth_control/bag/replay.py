@@ -31,10 +31,15 @@ import sys
 import yaml
 
 from auv_depth_control.autopilot import Autopilot
-from auv_depth_control.bag_common import BagError, open_reader, typestore_from_connections
-from auv_depth_control.config import CONTROLLER_PARAMS, controller_from_params
-from auv_plant_sim.model import ConfigError
-from auv_plant_sim.params import check_value, load_yaml_params
+from auv_depth_control.bag.definitions import typestore_from_connections
+from auv_depth_control.bag.storage import open_reader
+from auv_depth_control.exceptions import BagError, ConfigError
+from auv_depth_control.lockstep import LockstepPairing
+from auv_depth_control.parameters.controller import (
+    controller_from_params,
+    CONTROLLER_PARAMS,
+)
+from auv_depth_control.parameters.schema import check_value, load_yaml_params
 
 __all__ = ['TOPIC_TYPES', 'ReplayResult', 'controller_params', 'replay_bag', 'main']
 
@@ -128,22 +133,17 @@ def replay_bag(bag, params, namespace=None):
     res = ReplayResult()
     recorded = {}     # stamp ns -> [delta_s, ...]
     replayed = {}     # stamp ns -> delta_s
-    pending = None    # stamp ns of the state waiting for its setpoint
-    sp_stamp = None   # s
-    last_step = None  # stamp ns
+    pairing = LockstepPairing()
     with open_reader(bag) as reader:
         roles = _find(reader.connections, namespace)
         conns = [c for cs in roles.values() for c in cs]
         store = typestore_from_connections(conns)
         role_of = {c.id: role for role, cs in roles.items() for c in cs}
 
-        def try_step():
-            nonlocal pending, last_step
-            if pending is None or sp_stamp is None or sp_stamp + 1e-9 < _sec(pending):
-                return
-            stamp, pending, last_step = pending, None, pending
-            replayed[stamp] = ap.step(_sec(stamp)).delta_s
-            res.steps += 1
+        def step(stamp):
+            if stamp is not None:
+                replayed[stamp] = ap.step(_sec(stamp)).delta_s
+                res.steps += 1
 
         for conn, _, data in reader.messages(conns):
             role = role_of[conn.id]
@@ -154,23 +154,21 @@ def replay_bag(bag, params, namespace=None):
                 recorded.setdefault(stamp, []).append(m.delta_s)
             elif role == 'state':
                 res.states += 1
-                if stamp in (last_step, pending):
+                if pairing.is_answered(stamp) or pairing.is_pending(stamp):
                     res.resent_states += 1
                     continue
                 t = _sec(stamp)
                 if ap.on_state(t, m.depth, m.depth_rate, m.pitch, m.pitch_rate, t):
                     res.rejected_states += 1
                     continue
-                pending = stamp
-                try_step()
+                step(pairing.offer_state(stamp))
             else:
                 res.setpoints += 1
                 t = _sec(stamp)
                 if ap.on_setpoint(m.depth, m.depth_rate if m.has_depth_rate else None, t):
                     res.refused_setpoints += 1
                     continue
-                sp_stamp = t
-                try_step()
+                step(pairing.offer_setpoint(stamp))
     for stamp, delta in sorted(replayed.items()):
         if stamp not in recorded:
             res.missing += 1
@@ -199,7 +197,7 @@ def _parser():
     p.add_argument('--node', default='depth_controller',
                    help='node name whose block the files are read for')
     p.add_argument('--namespace', default=None,
-                   help='namespace of the run\'s topics (default: find them by type)')
+                   help="namespace of the run's topics (default: find them by type)")
     p.add_argument('--tolerance', type=float, default=1e-9, metavar='RAD',
                    help='largest allowed |replayed - recorded| delta_s')
     p.add_argument('-v', '--verbose', action='store_true',

@@ -1,4 +1,4 @@
-"""Tests of the response metrics (auv_depth_control.metrics) on signals with known answers.
+"""Tests of the response metrics (auv_plant_sim.studies.metrics) on signals with known answers.
 
 Families: step (first order: rise tau ln 9, 2 % settling tau ln 50; second order: overshoot
 exp(-zeta pi / sqrt(1 - zeta^2))), integrals (IAE, ISE, ITAE of an exponential), sinusoid
@@ -12,8 +12,13 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
-from auv_depth_control.metrics import (actuator_metrics, disturbance_metrics, error_integrals,
-                                       sinusoid_metrics, step_metrics)
+from auv_plant_sim.studies.metrics import (
+    actuator_metrics,
+    disturbance_metrics,
+    error_integrals,
+    sinusoid_metrics,
+    step_metrics,
+)
 
 DT = 1e-3
 TAU = 2.0

@@ -13,11 +13,19 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
-from auv_depth_control.config import default_controller_config
 from auv_depth_control.dual_loop import MODES
-from auv_depth_control.scenarios import (PAPER_SCENARIOS, ROBUSTNESS_CASES, SERIES, Scenario,
-                                         run_scenario, scenario_metrics, with_duration)
-from auv_plant_sim.model import ConfigError, model_from_preset
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.model import model_from_preset
+from auv_depth_control.parameters.controller import paper_controller_config
+from auv_plant_sim.studies.scenarios import (
+    PAPER_SCENARIOS,
+    ROBUSTNESS_CASES,
+    run_scenario,
+    Scenario,
+    scenario_metrics,
+    SERIES,
+    with_duration,
+)
 
 MODEL = model_from_preset('table1')
 RATE = 50.0
@@ -31,7 +39,7 @@ def runs():
     def get(mode, name):
         if (mode, name) not in cache:
             sc = PAPER_SCENARIOS[name]
-            s = run_scenario(sc, default_controller_config(mode=mode), MODEL)
+            s = run_scenario(sc, paper_controller_config(mode=mode), MODEL)
             cache[mode, name] = s, scenario_metrics(sc, s)
         return cache[mode, name]
     return get
@@ -59,13 +67,13 @@ def test_every_paper_scenario_runs(runs, mode, name):
     if sc.kind == 'disturbance':
         expected |= {'disturbance_peak', 'recovery_time'}
     assert set(m) == expected
-    assert m['max_abs_delta_s'] <= default_controller_config().delta_limit
+    assert m['max_abs_delta_s'] <= paper_controller_config().delta_limit
 
 
 def test_run_of_120_s_has_the_right_length():
     """A 120 s run at 50 Hz gives 6001 samples from 0 to 120 s."""
     s = run_scenario(with_duration(PAPER_SCENARIOS['step_pos'], 120.0),
-                     default_controller_config(), MODEL)
+                     paper_controller_config(), MODEL)
     assert all(len(v) == 6001 for v in s.values())
     assert s['t'][-1] == pytest.approx(120.0)
 
@@ -131,7 +139,7 @@ def test_lockstep_order(runs):
 def test_robustness_cases_still_hold_the_step(case):
     """With each coefficient scaled by 0.7 or 1.3, fuzzy_lead still settles on the +10 m step."""
     sc = PAPER_SCENARIOS['step_pos']
-    s = run_scenario(sc, default_controller_config(), MODEL.scaled(**ROBUSTNESS_CASES[case]))
+    s = run_scenario(sc, paper_controller_config(), MODEL.scaled(**ROBUSTNESS_CASES[case]))
     m = scenario_metrics(sc, s)
     assert abs(m['steady_state_error']) < 0.05
     assert math.isfinite(m['settling_time'])
@@ -143,7 +151,7 @@ def test_plant_substeps_match_the_exact_discretization():
     """A plant stepped twice per control period at 100 Hz gives the same run (ZOH is exact and
     the command is held over the control period), to rounding."""
     sc = with_duration(PAPER_SCENARIOS['step_pos'], 30.0)
-    cfg = default_controller_config()
+    cfg = paper_controller_config()
     a = run_scenario(sc, cfg, MODEL)
     b = run_scenario(sc, cfg, MODEL, plant_rate=100.0)
     assert_allclose(b['depth_true'], a['depth_true'], rtol=0, atol=1e-8)
@@ -152,7 +160,7 @@ def test_plant_substeps_match_the_exact_discretization():
 def test_bad_options_are_refused():
     """plant_rate not a multiple of the control rate, or a non-positive duration, is refused."""
     with pytest.raises(ConfigError, match='^plant_rate'):
-        run_scenario(PAPER_SCENARIOS['step_pos'], default_controller_config(), MODEL,
+        run_scenario(PAPER_SCENARIOS['step_pos'], paper_controller_config(), MODEL,
                      plant_rate=75.0)
     with pytest.raises(ConfigError, match='^scenario.duration'):
         Scenario('x', PAPER_SCENARIOS['step_pos'].setpoint, duration=0.0)
@@ -161,4 +169,4 @@ def test_bad_options_are_refused():
 def test_record_false_returns_none():
     """record=False runs without recording and returns None."""
     sc = with_duration(PAPER_SCENARIOS['step_pos'], 1.0)
-    assert run_scenario(sc, default_controller_config(), MODEL, record=False) is None
+    assert run_scenario(sc, paper_controller_config(), MODEL, record=False) is None

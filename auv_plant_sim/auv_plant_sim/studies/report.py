@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from auv_depth_control.scenarios import PAPER_SCENARIOS, scenario_metrics
+from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS, scenario_metrics
 
 __all__ = ['read_run', 'run_metrics', 'write_report', 'main', 'COLUMNS']
 
@@ -42,8 +42,9 @@ def parse_name(path):
 
 def read_run(path):
     """Series of one bag: dict of numpy arrays on the state stamps (s of sim time)."""
-    from rosbags.highlevel import AnyReader
     from pathlib import Path
+
+    from rosbags.highlevel import AnyReader
 
     topics = {}
     with AnyReader([Path(path)]) as reader:
@@ -190,15 +191,15 @@ def figures(runs, out, preset):
 def robustness_rows(preset='table1'):
     """In-process runs with each plant coefficient x0.7 / x1.3 and all together (+10 m step
     and sinusoid), gains fixed at the nominal tuning."""
-    from auv_depth_control.config import default_controller_config
-    from auv_depth_control.scenarios import ROBUSTNESS_CASES, run_scenario
-    from auv_plant_sim.model import model_from_preset
+    from auv_depth_control.model import model_from_preset
+    from auv_depth_control.parameters.controller import paper_controller_config
+    from auv_plant_sim.studies.scenarios import ROBUSTNESS_CASES, run_scenario
     rows = []
     base = model_from_preset(preset)
     for case, scale in ROBUSTNESS_CASES.items():
         model = base.scaled(**scale)
         for mode in ('fuzzy_lead', 'fuzzy', 'pid'):
-            cfg = default_controller_config(mode=mode)
+            cfg = paper_controller_config(mode=mode)
             r = {'preset': preset, 'case': case, 'mode': mode}
             for sc in ('step_pos', 'sinusoid'):
                 s = run_scenario(PAPER_SCENARIOS[sc], cfg, model)
@@ -215,10 +216,10 @@ def robustness_rows(preset='table1'):
 def core_rows(presets=('table1', 'paper_eq8_9')):
     """In-process runs of the four paper scenarios for every mode on each preset, with the
     default (table1) gains and with both loops re-tuned by Ziegler-Nichols for the preset."""
-    from auv_depth_control.config import default_controller_config
-    from auv_depth_control.scenarios import run_scenario
+    from auv_depth_control.model import model_from_preset
+    from auv_depth_control.parameters.controller import paper_controller_config
     from auv_depth_control.tuning import tune
-    from auv_plant_sim.model import model_from_preset
+    from auv_plant_sim.studies.scenarios import run_scenario
     rows = []
     for preset in presets:
         zn = tune(preset)
@@ -229,7 +230,7 @@ def core_rows(presets=('table1', 'paper_eq8_9')):
                     for attr in ('kp', 'ki', 'kd', 'derivative_filter'):
                         over[f'{loop}.{attr}'] = float(getattr(g, attr))
             for mode in ('fuzzy_lead', 'fuzzy', 'pid'):
-                cfg = default_controller_config(mode=mode, **over)
+                cfg = paper_controller_config(mode=mode, **over)
                 for sc, scen in PAPER_SCENARIOS.items():
                     s = run_scenario(scen, cfg, model_from_preset(preset))
                     rows.append({'preset': f'{preset} ({tuning})', 'mode': mode,

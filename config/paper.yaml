@@ -1,0 +1,257 @@
+# The paper's configuration ("Fuzzy Logic Based Depth Control of an Autonomous Underwater
+# Vehicle"), frozen: fuzzy + lead outer loop with the paper's membership functions and rule
+# table, Ziegler-Nichols PID gains for table1, no feed-forward, no fuzzy integral, an ideal
+# stern plane (no rate limit, no lag) and an ideal depth sensor. The main job
+# (scripts/run_paper.sh) runs with this file; its numbers are the reproduction's, and a test
+# checks that this file sets every parameter of every node, so a change of the schema
+# defaults (config/autopilot.yaml, the vehicle configuration) never changes them.
+# Units: SI and radians; depth positive down; pitch positive nose up.
+
+# ---- plant simulator (auv_plant_sim) ----
+/**/plant_sim:
+  ros__parameters:
+    # preset | coefficients | matrices
+    model.source: preset
+    # plant preset: paper_eq6, paper_eq8_9, table1
+    model.preset: table1
+    # pitch moment of inertia, kg m^2
+    model.Iyy: 3.45
+    # added inertia M_qdot, kg m^2
+    model.M_qdot: -4.88
+    # pitch damping M_q, N m s
+    model.M_q: -6.87
+    # pitch restoring M_theta, N m
+    model.M_theta: -5.77
+    # stern-plane moment M_delta_s, N m/rad
+    model.M_delta_s: -3.46
+    # forward speed, m/s
+    model.U: 3.0
+    # A (3x3 row major, state [q, z, theta]) when model.source = matrices
+    model.A: [-0.825, 0.0, -0.693, 0.0, 0.0, -3.0, 1.0, 0.0, 0.0]
+    # B (3) when model.source = matrices
+    model.B: [-0.415, 0.0, 0.0]
+    # scale factor on M_q (robustness studies)
+    model.scale.m_q: 1.0
+    # scale factor on M_theta
+    model.scale.m_theta: 1.0
+    # scale factor on M_delta_s
+    model.scale.m_delta_s: 1.0
+    # scale factor on U in z_dot = -U theta
+    model.scale.u: 1.0
+    # integration rate, Hz (wall-clock mode)
+    sim.rate_hz: 100.0
+    # state publication rate, Hz; in sim-time mode the lockstep period
+    sim.publish_rate_hz: 50.0
+    # wall (real time) | sim (publish /clock, lockstep)
+    sim.clock_mode: wall
+    # sim-time mode: stop after this many seconds (0 = never)
+    sim.duration: 0.0
+    # sim-time mode: wall seconds to wait for a command before stepping with the last one held
+    sim.lockstep_timeout: 1.0
+    # sim-time mode: start once the state topic has this many subscribers and delta_s_cmd a
+    # publisher
+    sim.wait_for_subscribers: 1
+    # initial depth, m
+    initial.depth: 0.0
+    # initial pitch, rad
+    initial.pitch: 0.0
+    # |delta_s| limit, rad (0 = off)
+    actuator.limit: 0.0
+    # delta_s rate limit, rad/s (0 = off)
+    actuator.rate_limit: 0.0
+    # first-order actuator lag, s (0 = off)
+    actuator.time_constant: 0.0
+    # wall-clock mode: with no command for this long, apply actuator.failsafe_command (the
+    # actuator-side failsafe), s (0 = off)
+    actuator.command_timeout: 0.0
+    # stern-plane angle applied after the command timeout, rad
+    actuator.failsafe_command: 0.0
+    # depth sensor noise std, m
+    noise.depth_std: 0.0
+    # depth sensor bias, m
+    noise.depth_bias: 0.0
+    # noise seed
+    noise.seed: 0
+    # step added to the measured depth, m
+    disturbance.output_depth: 0.0
+    # its start time, s
+    disturbance.output_depth_start: 0.0
+    # pitch-moment step, N m
+    disturbance.pitch_moment: 0.0
+    # its start time, s
+    disturbance.pitch_moment_start: 0.0
+    # constant sinking rate, m/s (positive down)
+    disturbance.heave_rate: 0.0
+    # its start time, s
+    disturbance.heave_rate_start: 0.0
+
+# ---- depth controller (auv_depth_control) ----
+/**/depth_controller:
+  ros__parameters:
+    # outer loop: fuzzy_lead | fuzzy | pid
+    mode: fuzzy_lead
+    # control rate, Hz
+    rate_hz: 50.0
+    # limit on the pitch reference, rad
+    pitch_limit: 0.35
+    # limit on |delta_s|, rad
+    delta_limit: 0.4
+    # limit on the delta_s rate, rad/s (0 = off)
+    delta_rate_limit: 0.0
+    # decay time of the bumpless-transfer offset, s
+    bumpless_time: 2.0
+    # scaling of the depth error into the e universe, 1/m
+    fuzzy.e_gain: 2.0
+    # scaling of the error rate into the de universe, s/m
+    fuzzy.de_gain: 1.0
+    # scaling of the fuzzy output, rad per unit
+    fuzzy.u_gain: 3.0
+    # filter time constant on the error rate, s
+    fuzzy.de_filter: 0.0
+    # output when no rule fires
+    fuzzy.default_output: 0.0
+    # integral action on e in the fuzzy outer loop, rad/(m s) (0 = off, as in the paper)
+    fuzzy.integral_gain: 0.0
+    # limit of that integral term, rad
+    fuzzy.integral_limit: 0.2
+    # [lo, hi] of e (e_gain * m); inputs are clipped to it
+    fuzzy.e.universe: [-4.0, 4.0]
+    # labels of the e sets
+    fuzzy.e.labels: [NB, NS, Z, PS, PB]
+    # one type per set: left_shoulder, right_shoulder, trapezoid, triangle
+    fuzzy.e.types: [left_shoulder, triangle, triangle, triangle, right_shoulder]
+    # the sets' points in order (triangle 3, trapezoid 4, shoulders 2)
+    fuzzy.e.points: [-4.0, -2.0,
+                     -4.0, -2.0, 0.0,
+                     -2.0, 0.0, 2.0,
+                     0.0, 2.0, 4.0,
+                     2.0, 4.0]
+    # [lo, hi] of de (de_gain * m/s); inputs are clipped to it
+    fuzzy.de.universe: [-3.0, 3.0]
+    # labels of the de sets
+    fuzzy.de.labels: [NB, NS, Z, PS, PB]
+    # one type per set: left_shoulder, right_shoulder, trapezoid, triangle
+    fuzzy.de.types: [left_shoulder, triangle, triangle, triangle, right_shoulder]
+    # the sets' points in order (triangle 3, trapezoid 4, shoulders 2)
+    fuzzy.de.points: [-3.0, -1.5,
+                      -3.0, -1.5, 0.0,
+                      -1.5, 0.0, 1.5,
+                      0.0, 1.5, 3.0,
+                      1.5, 3.0]
+    # [lo, hi] of u (unit of fuzzy output); inputs are clipped to it
+    fuzzy.u.universe: [-0.1875, 0.1875]
+    # labels of the u sets
+    fuzzy.u.labels: [NVB, NB, NM, NS, Z, PS, PM, PB, PVB]
+    # one type per set: left_shoulder, right_shoulder, trapezoid, triangle
+    fuzzy.u.types: [triangle, triangle, triangle, triangle, triangle, triangle, triangle, triangle, triangle]
+    # the sets' points in order (triangle 3, trapezoid 4, shoulders 2)
+    fuzzy.u.points: [-0.1875, -0.15, -0.1125,
+                     -0.15, -0.1125, -0.075,
+                     -0.1125, -0.075, -0.0375,
+                     -0.075, -0.0375, 0.0,
+                     -0.0375, 0.0, 0.0375,
+                     0.0, 0.0375, 0.075,
+                     0.0375, 0.075, 0.1125,
+                     0.075, 0.1125, 0.15,
+                     0.1125, 0.15, 0.1875]
+    # rule table: one string per e set, the output labels for each de set
+    fuzzy.rules: # rows: e sets, columns: de sets
+      - 'NVB NB NM NS Z'
+      - 'NB NM NS Z PS'
+      - 'NM NS Z PS PM'
+      - 'NS Z PS PM PB'
+      - 'Z PS PM PB PVB'
+    # lead gain K
+    lead.gain: 1.0
+    # lead T, s
+    lead.time_constant: 2.0
+    # lead alpha, 0 < alpha < 1
+    lead.alpha: 0.1
+    # depth PID (mode pid) proportional gain
+    outer_pid.kp: 0.1908
+    # depth PID (mode pid) integral gain, per s
+    outer_pid.ki: 0.1327
+    # depth PID (mode pid) derivative gain, s
+    outer_pid.kd: 0.06861
+    # depth PID (mode pid) derivative filter time constant, s
+    outer_pid.derivative_filter: 0.03595
+    # none | clamp | back_calculation
+    outer_pid.anti_windup: back_calculation
+    # back-calculation time constant, s (0 = sqrt(Ti Td) or Ti)
+    outer_pid.tracking_time: 0.0
+    # pitch PID proportional gain
+    inner_pid.kp: 9.602
+    # pitch PID integral gain, per s
+    inner_pid.ki: 10.52
+    # pitch PID derivative gain, s
+    inner_pid.kd: 2.191
+    # pitch PID derivative filter time constant, s
+    inner_pid.derivative_filter: 0.02282
+    # none | clamp | back_calculation
+    inner_pid.anti_windup: back_calculation
+    # back-calculation time constant, s (0 = sqrt(Ti Td) or Ti)
+    inner_pid.tracking_time: 0.0
+    # add theta_ff = -z_ref_rate / U
+    feedforward.enabled: false
+    # U for the feed-forward, m/s
+    feedforward.speed: 3.0
+    # state or setpoint older than this is stale, s
+    watchdog.timeout: 0.5
+    # command sent while data is stale, rad
+    failsafe.delta_s: 0.0
+    # above this measured depth command a surfacing pitch whatever the setpoint, m
+    failsafe.max_depth: 200.0
+    # nose-up pitch reference of the depth-envelope failsafe, rad
+    failsafe.surfacing_pitch: 0.2
+    # a measured depth below this is rejected, m
+    state.min_depth: -5.0
+    # a measured depth above this is rejected, m
+    state.max_depth: 1000.0
+    # a pitch beyond this is rejected, rad
+    state.max_abs_pitch: 1.5
+    # timer/event trigger: a state whose stamp is older than this on arrival (clock of the node) is
+    # rejected, s (0 = off)
+    state.max_age: 0.0
+    # a measurement that does not change for this long is treated as stale, s (0 = off)
+    state.frozen_timeout: 0.0
+    # setpoints are clamped to at least this, m
+    setpoint.min_depth: 0.0
+    # setpoints are clamped to at most this, m
+    setpoint.max_depth: 100.0
+    # timer (rate_hz) | event (a step on each state, latest setpoint: lowest latency) | state
+    # (lockstep: a step per state once the setpoint of its stamp is in)
+    trigger: timer
+    # period of /diagnostics, s
+    diagnostics_period: 0.5
+
+# ---- setpoint generator (auv_depth_control) ----
+/**/setpoint:
+  ros__parameters:
+    # steps | sinusoid
+    profile: steps
+    # setpoint publication rate, Hz
+    publish_rate_hz: 50.0
+    # reference before the first step, m
+    initial_depth: 0.0
+    # step times, s (increasing)
+    step_times: [0.0]
+    # depth after each step time, m
+    step_depths: [10.0]
+    # sinusoid mean depth, m
+    sine.offset: 10.0
+    # sinusoid amplitude, m
+    sine.amplitude: 5.0
+    # sinusoid period, s
+    sine.period: 60.0
+    # rate limit of the reference, m/s (0 = off)
+    max_rate: 0.0
+    # references are clamped to at least this, m
+    min_depth: 0.0
+    # references are clamped to at most this, m
+    max_depth: 100.0
+    # fill depth_rate (feed-forward) in DepthSetpoint
+    publish_rate: true
+    # timer (publish_rate_hz) | clock (one per /clock message)
+    trigger: timer
+    # clock time that counts as t = 0 of the profile, s; negative = the node's start time
+    time_origin: 0.0

@@ -1,0 +1,87 @@
+"""One schema, checked: the node schemas, the shipped YAML files, the README and the nodes'
+declared parameters agree, before and after a runtime change.
+
+Families:
+- generated files: config/autopilot.yaml and the README reference are what the schemas render.
+- paper configuration: config/paper.yaml sets every parameter of every node (frozen values).
+- declared parameters: each node declares exactly its schema, with the YAML's values, and
+  its view of the values follows an accepted runtime change and ignores a refused one.
+"""
+
+import os
+import subprocess
+import sys
+
+from rclpy.parameter import Parameter
+from ros_helpers import AUTOPILOT_YAML, CONFIG, params_args, REPO
+import yaml
+
+from auv_depth_control.controller_node import DepthControllerNode
+from auv_depth_control.parameters import controller, setpoint
+from auv_depth_control.setpoint_node import SetpointNode
+from auv_plant_sim.params import PLANT_PARAMS
+from auv_plant_sim.plant_sim_node import PlantSimNode
+
+SCHEMAS = {'plant_sim': PLANT_PARAMS, 'depth_controller': controller.NODE_PARAMS,
+           'setpoint': setpoint.NODE_PARAMS}
+NODES = {'plant_sim': PlantSimNode, 'depth_controller': DepthControllerNode,
+         'setpoint': SetpointNode}
+
+
+def _blocks(path):
+    with open(path) as f:
+        doc = yaml.safe_load(f)
+    return {key.split('/')[-1]: block['ros__parameters'] for key, block in doc.items()}
+
+
+def test_generated_files_are_up_to_date():
+    """tools/generate_params.py --check: the YAML and the README equal the schemas' rendering."""
+    r = subprocess.run([sys.executable, os.path.join(REPO, 'tools', 'generate_params.py'),
+                        '--check'], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+def test_shipped_defaults_equal_the_schema_defaults():
+    """Every parameter in autopilot.yaml, each with its schema default, and nothing else."""
+    blocks = _blocks(AUTOPILOT_YAML)
+    for node, specs in SCHEMAS.items():
+        want = {s.name: (list(s.default) if isinstance(s.default, tuple) else s.default)
+                for s in specs}
+        assert blocks[node] == want, node
+
+
+def test_paper_yaml_sets_every_parameter():
+    """config/paper.yaml is complete, so the paper's numbers never follow the defaults."""
+    blocks = _blocks(os.path.join(CONFIG, 'paper.yaml'))
+    for node, specs in SCHEMAS.items():
+        assert set(blocks[node]) == {s.name for s in specs}, node
+
+
+def test_nodes_declare_their_schema_and_follow_changes(ros_context):
+    """Declared names = schema names; values = YAML; params.values tracks accepted changes."""
+    blocks = _blocks(AUTOPILOT_YAML)
+    for name, cls in NODES.items():
+        node = cls(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
+        try:
+            # rclpy's own: use_sim_time, start_type_description_service
+            declared = {n for n in node._parameters
+                        if n not in ('use_sim_time', 'start_type_description_service')}
+            assert declared == {s.name for s in SCHEMAS[name]}, name
+            assert {n: node.get_parameter(n).value for n in declared} == blocks[name]
+            assert node.params.values == blocks[name]
+            if name == 'depth_controller':
+                ok = node.set_parameters([Parameter('fuzzy.e_gain', value=1.5)])[0]
+                assert ok.successful
+                assert node.params.values['fuzzy.e_gain'] == 1.5
+                assert node.autopilot.ctrl.config.e_gain == 1.5
+                bad = node.set_parameters([Parameter('fuzzy.e_gain', value=-1.0)])[0]
+                assert not bad.successful and 'fuzzy.e_gain' in bad.reason
+                assert node.get_parameter('fuzzy.e_gain').value == 1.5
+                assert node.params.values['fuzzy.e_gain'] == 1.5
+                assert node.autopilot.ctrl.config.e_gain == 1.5
+            if name == 'setpoint':
+                ok = node.set_parameters([Parameter('sine.amplitude', value=2.0)])[0]
+                assert ok.successful and node.generator.config.sine_amplitude == 2.0
+                assert node.params.values['sine.amplitude'] == 2.0
+        finally:
+            node.destroy_node()
