@@ -318,8 +318,8 @@ def trim(model, speed, depth_keeping=True):
         return r
 
     x0 = [0.0, 0.0, 0.0] if depth_keeping else [0.0, 0.0]
-    sol, info, ok, msg = fsolve(res, x0, full_output=True, xtol=1e-13)
-    if ok != 1 or np.max(np.abs(res(sol))) > 1e-9:
+    sol, _, _, msg = fsolve(res, x0, full_output=True, xtol=1e-12)
+    if not np.max(np.abs(res(sol))) <= 1e-9:
         raise ConfigError(f'remus.trim: no steady state at {speed} m/s ({msg})')
     if depth_keeping:
         w, theta, d = sol
@@ -360,8 +360,8 @@ def open_loop_steady_state(model, speed):
     return w_of(theta), theta
 
 
-def linearize(model, speed, at_trim=False, h=1e-6):
-    """Central-difference linearization at ``speed`` (see ``Linearization``).
+def linearize(model, speed, at_trim=False, h=1e-5):
+    """Finite-difference linearization at ``speed`` (see ``Linearization``).
 
     At the origin (w = q = theta = 0, delta_s = 0), which is an equilibrium for a neutrally
     buoyant, untrimmed vehicle, or at the depth-keeping trim with ``at_trim``. The stall model
@@ -374,14 +374,21 @@ def linearize(model, speed, at_trim=False, h=1e-6):
     else:
         x0, d0 = (0.0, 0.0, 0.0, 0.0), 0.0
     x0 = np.array(x0, float)
+
+    def central(fun, k):
+        return (fun(k) - fun(-k)) / (2.0 * k)
+
+    def deriv(fun):
+        # Richardson on central differences: the cross-flow terms w|w|, q|q| are C1 but not C2
+        # at 0, so a central difference has an O(h) error there; 2 D(h/2) - D(h) removes it.
+        return 2.0 * central(fun, 0.5 * h) - central(fun, h)
+
     a4 = np.zeros((4, 4))
     for j in range(4):
         e = np.zeros(4)
-        e[j] = h
-        a4[:, j] = (_f4(lin_model, speed, x0 + e, d0) - _f4(lin_model, speed, x0 - e, d0)) / (
-            2 * h)
-    b4 = ((_f4(lin_model, speed, x0, d0 + h) - _f4(lin_model, speed, x0, d0 - h)) / (2 * h))
-    b4 = b4.reshape(4, 1)
+        e[j] = 1.0
+        a4[:, j] = deriv(lambda k: _f4(lin_model, speed, x0 + k * e, d0))
+    b4 = deriv(lambda k: _f4(lin_model, speed, x0, d0 + k)).reshape(4, 1)
     # Residualize w (row/col 0): w = -(a_wq q + a_wt theta + b_w d) / a_ww.
     aww, awq, awt, bw = a4[0, 0], a4[0, 1], a4[0, 3], b4[0, 0]
     a_q = a4[1, 1] - a4[1, 0] * awq / aww
@@ -491,13 +498,18 @@ class RemusPlant:
         self._cmd = cmd
         return cmd
 
-    def _surface(self, y):
+    @staticmethod
+    def _surface(y):
         if y[3] < 0.0:
             y[3] = 0.0
             u, w, _, _, theta = y
-            zdot = -u * math.sin(theta) + w * math.cos(theta)
-            if zdot < 0.0 and math.cos(theta) > 1e-6:
-                y[1] = u * math.sin(theta) / math.cos(theta)
+            st, ct = math.sin(theta), math.cos(theta)
+            zdot = -u * st + w * ct
+            if zdot < 0.0:
+                # A vertical contact impulse that stops the rise: it removes the earth-frame
+                # vertical velocity, split onto the body axes (bounded at any pitch).
+                y[0] = u + zdot * st
+                y[1] = w - zdot * ct
         return y
 
     def step(self, delta_cmd):
@@ -520,22 +532,20 @@ class RemusPlant:
         y = self._y
         for i in range(n):
             s0 = i * h
-            tt = t0 + s0
-            uc = model.speed_command(tt)
-            uc2 = model.speed_command(tt + 0.5 * h)
-            uc3 = model.speed_command(tt + h)
+            # The speed command is held over each substep (a step takes effect at the first
+            # substep boundary at or after its time).
+            uc = model.speed_command(t0 + s0)
+            if model.speed_time_constant <= 0.0:
+                y[0] = uc  # prescribed speed
             k1 = derivatives(model, uc, y, fin(s0), pm, hr)
             y2 = [a + 0.5 * h * b for a, b in zip(y, k1)]
-            k2 = derivatives(model, uc2, y2, fin(s0 + 0.5 * h), pm, hr)
+            k2 = derivatives(model, uc, y2, fin(s0 + 0.5 * h), pm, hr)
             y3 = [a + 0.5 * h * b for a, b in zip(y, k2)]
-            k3 = derivatives(model, uc2, y3, fin(s0 + 0.5 * h), pm, hr)
+            k3 = derivatives(model, uc, y3, fin(s0 + 0.5 * h), pm, hr)
             y4 = [a + h * b for a, b in zip(y, k3)]
-            k4 = derivatives(model, uc3, y4, fin(s0 + h), pm, hr)
-            y = [a + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                 for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
-            if model.speed_time_constant <= 0.0:
-                y[0] = uc3  # prescribed speed
-            y = self._surface(y)
+            k4 = derivatives(model, uc, y4, fin(s0 + h), pm, hr)
+            y = self._surface([a + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                               for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)])
         self._y = y
         self._delta = fin(self.dt)
         self._steps += 1
