@@ -44,8 +44,6 @@ __all__ = [
     'open_loop_steady_state', 'kinetic_energy', 'remus_model', 'plant_for', 'REMUS_PARAMS',
 ]
 
-G = 9.81  # m/s^2
-
 
 def _check(name, value, low=-math.inf, high=math.inf, low_open=False):
     value = float(value)
