@@ -34,9 +34,9 @@ import math
 import numpy as np
 from scipy.optimize import brentq, fsolve
 
-from auv_plant_sim.model import ConfigError, PlantModel
-from auv_plant_sim.simulator import (ActuatorConfig, DisturbanceConfig, Measurement,
-                                     NoiseConfig)
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.model import PlantModel
+from auv_plant_sim.simulator import ActuatorConfig, DisturbanceConfig, Measurement, NoiseConfig
 
 __all__ = [
     'PRESTERO_2001', 'RemusCoefficients', 'RemusModel', 'RemusMeasurement', 'RemusPlant',

@@ -19,12 +19,28 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
-from auv_plant_sim.model import ConfigError, model_from_preset
-from auv_plant_sim.remus import (PRESTERO_2001, RemusMeasurement, RemusModel, RemusPlant,
-                                 derivatives, effective_fin_angle, kinetic_energy, linearize,
-                                 open_loop_steady_state, plant_for, trim)
-from auv_plant_sim.simulator import (ActuatorConfig, DepthPlanePlant, DisturbanceConfig,
-                                     Measurement, NoiseConfig)
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.model import model_from_preset
+from auv_plant_sim.remus import (
+    derivatives,
+    effective_fin_angle,
+    kinetic_energy,
+    linearize,
+    open_loop_steady_state,
+    plant_for,
+    PRESTERO_2001,
+    RemusMeasurement,
+    RemusModel,
+    RemusPlant,
+    trim,
+)
+from auv_plant_sim.simulator import (
+    ActuatorConfig,
+    DepthPlanePlant,
+    DisturbanceConfig,
+    Measurement,
+    NoiseConfig,
+)
 
 # --- coefficients ----------------------------------------------------------------------------
 
@@ -236,8 +252,8 @@ def test_depth_keeping_trim_is_the_closed_loop_steady_state():
 
     (The default fuzzy_lead mode has no integral action: it holds 14 cm shallow and
     oscillates slowly instead; that is a controller finding, not a plant property.)"""
-    from auv_depth_control.config import default_controller_config
     from auv_depth_control.dual_loop import DualLoopController
+    from auv_depth_control.parameters.controller import default_controller_config
     model = RemusModel(speed=1.5, buoyancy_offset=3.0)
     (w_t, _, _, theta_t), d_t = trim(model, 1.5)
     dt = 0.02
