@@ -1,0 +1,133 @@
+"""Reference model: shapes the depth target into a reference depth, rate and acceleration.
+
+A critically damped second-order filter (natural frequency ``bandwidth``) written as a cascade
+so that its rate and acceleration can be limited exactly:
+
+    v_dem = r_dot + sat_vmax( min(w/2 |r - z|, sqrt(2 a_brake |r - z|)) sign(r - z) )
+    a     = sat_amax( 2 w (v_dem - v) + r_ddot )
+
+Unsaturated (and without the braking term) this is z'' = w^2 (r - z) + 2 w (r_dot - z') +
+r_ddot: critically damped, no overshoot on a step, and exact tracking of a smooth target whose
+rate (and acceleration) are given. The braking term sqrt(2 a_brake |e|), a_brake = 0.9 a_max,
+keeps the depth rate one from which the vehicle can stop within the acceleration limit, so a
+large step does not overshoot either. Per step of dt the acceleration is also limited so that
+the rate does not pass its demand (no chatter), and the rate is clipped to +-v_max: the
+reference rate and acceleration are within their limits on every step, a step at t = 0
+included (the state starts from the vehicle's depth at rest, not from the target).
+
+The rate limit follows what the vehicle can do: the steady dive rate at the pitch limit is
+about U sin(pitch_limit); with ``speed_margin`` > 0 and a speed given to ``step``, the rate
+limit is min(max_rate, speed_margin U sin(pitch_limit)). When that limit drops below the
+current rate (the vehicle slowed down) the rate comes down at max_accel.
+"""
+
+from dataclasses import dataclass
+import math
+
+from auv_plant_sim.model import ConfigError
+
+__all__ = ['ReferenceConfig', 'ReferenceModel', 'ReferenceState']
+
+_BRAKE = 0.8   # braking deceleration as a fraction of max_accel (room for the rate loop's lag)
+
+
+@dataclass(frozen=True)
+class ReferenceConfig:
+    enabled: bool = False
+    bandwidth: float = 0.5      # rad/s, natural frequency w of the critically damped filter
+    max_rate: float = 1.0       # m/s, |reference depth rate| limit
+    max_accel: float = 0.1      # m/s^2, |reference acceleration| limit
+    speed_margin: float = 0.0   # rate limit <= margin U sin(pitch_limit); 0 = max_rate only
+
+    def __post_init__(self):
+        for name in ('bandwidth', 'max_rate', 'max_accel', 'speed_margin'):
+            v = getattr(self, name)
+            if not math.isfinite(v):
+                raise ConfigError(f'reference.{name}: must be finite, got {v}')
+        for name in ('bandwidth', 'max_rate', 'max_accel'):
+            if getattr(self, name) <= 0.0:
+                raise ConfigError(f'reference.{name}: must be > 0, got {getattr(self, name)}')
+        if not 0.0 <= self.speed_margin <= 1.0:
+            raise ConfigError(f'reference.speed_margin: must be in [0, 1], got '
+                              f'{self.speed_margin}')
+
+    def rate_limit(self, speed=None, pitch_limit=0.35):
+        """The depth-rate limit (m/s) at forward speed ``speed`` (None: max_rate)."""
+        if self.speed_margin > 0.0 and speed is not None:
+            return min(self.max_rate,
+                       self.speed_margin * abs(speed) * math.sin(pitch_limit))
+        return self.max_rate
+
+
+@dataclass(frozen=True)
+class ReferenceState:
+    depth: float
+    rate: float
+    accel: float
+
+
+class ReferenceModel:
+    """``reset(depth)`` at the vehicle's depth, then ``step(target, dt, ...)`` once per period.
+    ``pitch_limit`` (rad) is the controller's, for the speed-derived rate limit."""
+
+    def __init__(self, config: ReferenceConfig, pitch_limit=0.35):
+        if not (math.isfinite(pitch_limit) and 0.0 < pitch_limit < math.pi / 2):
+            raise ConfigError(f'pitch_limit: must be in (0, pi/2), got {pitch_limit}')
+        self.config = config
+        self.pitch_limit = float(pitch_limit)
+        self.reset(None)
+
+    def reset(self, depth=None, rate=0.0):
+        """Start at ``depth`` with ``rate`` (None: start at the first target, at rest)."""
+        self._z = None if depth is None else float(depth)
+        self._v = float(rate)
+        self._a = 0.0
+        self._target_rate = None
+
+    @property
+    def started(self):
+        return self._z is not None
+
+    @property
+    def state(self):
+        return ReferenceState(self._z, self._v, self._a)
+
+    def step(self, target, dt, target_rate=0.0, speed=None):
+        """Advance by dt toward ``target`` (m) moving at ``target_rate`` (m/s); returns the
+        new ReferenceState. Non-finite input raises ValueError and changes nothing."""
+        if not (math.isfinite(target) and math.isfinite(target_rate) and math.isfinite(dt)
+                and (speed is None or math.isfinite(speed))):
+            raise ValueError(f'reference: non-finite input target={target} '
+                             f'target_rate={target_rate} dt={dt} speed={speed}')
+        if dt <= 0.0:
+            raise ValueError(f'reference: dt must be > 0, got {dt}')
+        c = self.config
+        if self._z is None:
+            self._z = float(target)
+        vmax = c.rate_limit(speed, self.pitch_limit)
+        amax = c.max_accel
+        w = c.bandwidth
+        # Acceleration of the target from its rate (a smooth profile gives it exactly enough;
+        # a jump in the rate is an impulse the acceleration limit clips).
+        tr = min(max(target_rate, -vmax), vmax)
+        tacc = 0.0 if self._target_rate is None else (tr - self._target_rate) / dt
+        self._target_rate = tr
+        e = target - self._z
+        k, ab = 0.5 * w, _BRAKE * amax
+        lin = ab / (k * k)
+        ae = abs(e)
+        mag = k * ae if ae <= lin else math.sqrt(2.0 * ab * (ae - 0.5 * lin))
+        v_dem = tr + math.copysign(mag, e)
+        v_dem = min(max(v_dem, -vmax), vmax)
+        a = 2.0 * w * (v_dem - self._v) + tacc
+        a = min(max(a, -amax), amax)
+        # Do not pass the demanded rate within one step.
+        gap = (v_dem - self._v) / dt
+        if (a > 0.0 and gap >= 0.0 and a > gap) or (a < 0.0 and gap <= 0.0 and a < gap):
+            a = gap
+        v_new = min(max(self._v + a * dt, -vmax), vmax)
+        v_new = min(max(v_new, self._v - amax * dt), self._v + amax * dt)
+        a = (v_new - self._v) / dt
+        self._z += 0.5 * (self._v + v_new) * dt
+        self._v, self._a = v_new, a
+        return self.state
