@@ -4,7 +4,7 @@ One ``DepthPlanePlant`` is what both the ``plant_sim`` node and the in-process c
 simulator step. Pure numpy/scipy, no ROS.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
@@ -48,11 +48,15 @@ class DisturbanceConfig:
     pitch_moment_start: float = 0.0
     heave_rate: float = 0.0            # m/s, constant sinking (positive down)
     heave_rate_start: float = 0.0
+    speed_scale: float = 1.0           # forward speed x this from speed_scale_start (a_z = -U)
+    speed_scale_start: float = 0.0
 
     def __post_init__(self):
         for name in ('output_depth', 'output_depth_start', 'pitch_moment',
-                     'pitch_moment_start', 'heave_rate', 'heave_rate_start'):
+                     'pitch_moment_start', 'heave_rate', 'heave_rate_start',
+                     'speed_scale_start'):
             _check(f'disturbance.{name}', getattr(self, name))
+        _check('disturbance.speed_scale', self.speed_scale, 0.0, low_open=True)
 
 
 @dataclass(frozen=True)
@@ -60,10 +64,14 @@ class NoiseConfig:
     depth_std: float = 0.0   # m, white Gaussian on the measured depth
     depth_bias: float = 0.0  # m
     seed: int = 0
+    pitch_std: float = 0.0       # rad, white Gaussian on the measured pitch
+    pitch_rate_std: float = 0.0  # rad/s, white Gaussian on the measured pitch rate
 
     def __post_init__(self):
         _check('noise.depth_std', self.depth_std, 0.0)
         _check('noise.depth_bias', self.depth_bias)
+        _check('noise.pitch_std', self.pitch_std, 0.0)
+        _check('noise.pitch_rate_std', self.pitch_rate_std, 0.0)
 
 
 @dataclass(frozen=True)
@@ -73,13 +81,16 @@ class Measurement:
     depth_rate: float  # m/s, positive descending
     pitch: float       # rad, positive nose up
     pitch_rate: float  # rad/s
+    speed: float = math.nan   # m/s, true forward speed U
 
 
 class DepthPlanePlant:
     """Steps the depth-plane model by a fixed ``dt`` with the stern-plane command held (ZOH).
 
     With an actuator lag the actuator state is part of the exactly discretized system, so the
-    lag is exact too; amplitude and rate limits act on the command before the lag.
+    lag is exact too; amplitude and rate limits act on the command before the lag. A forward
+    speed change (``disturbance.speed_scale``) switches to the model with a_z scaled from its
+    start time (a second exact discretization).
     """
 
     def __init__(self, model: PlantModel, dt: float, actuator=ActuatorConfig(),
@@ -89,8 +100,19 @@ class DepthPlanePlant:
         self.actuator = actuator
         self.disturbance = disturbance
         self.noise = noise
+        self._ad, self._bd, self._n = self._discretize(model)
+        self._a_z = model.coefficients[3]
+        self._changed = None
+        if disturbance.speed_scale != 1.0:
+            sc = model.scale
+            changed = replace(model, scale=(sc[0], sc[1], sc[2],
+                                            sc[3] * disturbance.speed_scale))
+            self._changed = self._discretize(changed)[:2] + (changed.coefficients[3],)
+        self.reset(x0)
+
+    def _discretize(self, model):
         a, b = model.matrices()
-        tau = actuator.time_constant
+        tau = self.actuator.time_constant
         if tau > 0.0:
             # Augment with the actuator state delta: delta_dot = (c - delta) / tau.
             a4 = np.zeros((4, 4))
@@ -103,10 +125,7 @@ class DepthPlanePlant:
             ad, bd = discretize_zoh(a4, b4, self.dt)
         else:
             ad, bd = discretize_zoh(a, b, self.dt)
-        self._ad = ad.tolist()
-        self._bd = bd.tolist()
-        self._n = ad.shape[0]
-        self.reset(x0)
+        return ad.tolist(), bd.tolist(), ad.shape[0]
 
     def reset(self, x0=(0.0, 0.0, 0.0), t=0.0):
         q, z, theta = (float(v) for v in x0)
@@ -131,6 +150,14 @@ class DepthPlanePlant:
         """Actual stern-plane angle (rad)."""
         return self._x[3] if self._n == 4 else self._delta
 
+    @property
+    def speed(self):
+        """True forward speed U (m/s) now: -a_z of the model in force."""
+        d = self.disturbance
+        if self._changed is not None and self.t >= d.speed_scale_start:
+            return -self._changed[2]
+        return -self._a_z
+
     def _limit_command(self, cmd):
         act = self.actuator
         if not math.isfinite(cmd):
@@ -153,6 +180,8 @@ class DepthPlanePlant:
         if self._n == 3:
             self._delta = u[0]
         x, ad, bd = self._x, self._ad, self._bd
+        if self._changed is not None and t >= d.speed_scale_start:
+            ad, bd = self._changed[0], self._changed[1]
         self._x = [sum(ar[j] * x[j] for j in range(self._n))
                    + br[0] * u[0] + br[1] * u[1] + br[2] * u[2]
                    for ar, br in zip(ad, bd)]
@@ -170,6 +199,11 @@ class DepthPlanePlant:
         if n.depth_std > 0.0:
             depth += n.depth_std * float(self._rng.standard_normal())
         heave = d.heave_rate if t >= d.heave_rate_start else 0.0
-        a_z = self.model.coefficients[3]
-        return Measurement(t=t, depth=depth, depth_rate=a_z * theta + heave, pitch=theta,
-                           pitch_rate=q)
+        speed = self.speed
+        depth_rate = -speed * theta + heave
+        if n.pitch_std > 0.0:
+            theta += n.pitch_std * float(self._rng.standard_normal())
+        if n.pitch_rate_std > 0.0:
+            q += n.pitch_rate_std * float(self._rng.standard_normal())
+        return Measurement(t=t, depth=depth, depth_rate=depth_rate, pitch=theta,
+                           pitch_rate=q, speed=speed)

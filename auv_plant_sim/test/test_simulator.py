@@ -225,3 +225,56 @@ def test_invalid_configuration_is_refused(build, field):
     """Invalid dt, actuator, disturbance or noise settings raise ConfigError naming the field."""
     with pytest.raises(ConfigError, match=field):
         build()
+
+
+# --- pitch and pitch-rate noise, speed changes -----------------------------------------------
+
+def test_pitch_noise_statistics_and_depth_stream_unchanged():
+    """pitch_std and pitch_rate_std add white noise of that std (5 % on 20000 samples: the
+    std of a sample std is about 0.5 %); the depth noise draws come first, so the depth
+    readings are the same as without pitch noise."""
+    kw = dict(depth_std=0.02, seed=4)
+    a = make(0.02, noise=NoiseConfig(**kw))
+    b = make(0.02, noise=NoiseConfig(pitch_std=0.003, pitch_rate_std=0.01, **kw))
+    da, db, pb, qb = [], [], [], []
+    for _ in range(20000):
+        ma, mb = a.measure(), b.measure()
+        da.append(ma.depth)
+        db.append(mb.depth)
+        pb.append(mb.pitch)
+        qb.append(mb.pitch_rate)
+    assert_allclose(np.std(pb), 0.003, rtol=0.05)
+    assert_allclose(np.std(qb), 0.01, rtol=0.05)
+    assert abs(np.corrcoef(pb, qb)[0, 1]) < 0.05
+    # Depth: the same first draw; later ones differ (the stream is shared), same statistics.
+    assert da[0] == db[0]
+    assert_allclose(np.std(db), 0.02, rtol=0.05)
+
+
+def test_speed_step_switches_to_the_scaled_model_at_its_start():
+    """speed_scale 0.6 from 2 s: up to 2 s the plant equals the nominal one, afterwards it
+    equals a plant of the model with U x 0.6 started from that state (to rounding); the
+    measured depth rate and the reported speed follow U."""
+    dist = DisturbanceConfig(speed_scale=0.6, speed_scale_start=2.0)
+    p = make(0.02, disturbance=dist, x0=(0.0, 5.0, -0.1))
+    n = make(0.02, x0=(0.0, 5.0, -0.1))
+    for _ in range(100):
+        assert p.speed == 3.0
+        p.step(0.1)
+        n.step(0.1)
+    assert p.state == n.state
+    s = DepthPlanePlant(MODEL.scaled(u=0.6), 0.02, x0=p.state)
+    for _ in range(200):
+        p.step(-0.05)
+        s.step(-0.05)
+    assert_allclose(p.state, s.state, rtol=1e-12, atol=1e-12)
+    m = p.measure()
+    assert_allclose(m.speed, 1.8, rtol=1e-15)
+    assert_allclose(m.depth_rate, -1.8 * p.state[2], rtol=1e-15)
+
+
+def test_bad_speed_scale_is_refused():
+    with pytest.raises(ConfigError, match='disturbance.speed_scale'):
+        DisturbanceConfig(speed_scale=0.0)
+    with pytest.raises(ConfigError, match='noise.pitch_std'):
+        NoiseConfig(pitch_std=-1.0)

@@ -1,0 +1,161 @@
+"""Depth observer: a discrete Kalman filter on the depth kinematics with a heave disturbance.
+
+State x = [z, theta, w] (depth m positive down, pitch rad positive nose up, constant heave
+disturbance m/s positive down), the measured pitch rate q as input:
+
+    z_dot = -U theta + w,   theta_dot = q,   w_dot = 0 (+ random walk)
+
+Measurements: depth (every step), pitch (every step) and, when a navigation system provides
+one, the depth rate -U theta + w. Outputs: filtered depth, depth rate (-U theta + w), pitch and
+the heave estimate w.
+
+Time-varying rather than steady-state: U changes during a run (speed scheduling), dt may vary
+(event-triggered control), the depth-rate measurement comes and goes, and after a reset the
+covariance lets the heave estimate converge faster than a steady-state gain would. The filter is
+three states with scalar measurement updates (no matrix inverse), written on plain floats: one
+step costs a few microseconds of Python, cheaper than numpy on 3x3 arrays.
+
+Noise model: the pitch-rate noise (rad/s std per sample) enters as process noise through the
+input; ``depth_process_noise`` (m/s/sqrt(Hz)) covers unmodelled depth motion (heave, waves,
+the pitch-to-depth kinematics' error); ``heave_process_noise`` (m/s/sqrt(s)) lets w drift, which
+sets how fast a new disturbance is picked up.
+"""
+
+from dataclasses import dataclass
+import math
+
+from auv_plant_sim.model import ConfigError
+
+__all__ = ['ObserverConfig', 'DepthObserver', 'ObserverEstimate']
+
+_R_MIN = 1e-12   # floor on a measurement variance (a noiseless sensor stays well-posed)
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    enabled: bool = False
+    depth_noise: float = 0.02            # m, std of the depth measurement
+    pitch_noise: float = 0.001           # rad, std of the pitch measurement
+    pitch_rate_noise: float = 0.002      # rad/s, std of the pitch-rate measurement
+    depth_rate_noise: float = 0.02       # m/s, std of a measured depth rate (when used)
+    use_depth_rate: bool = False         # fuse the state's depth_rate
+    depth_process_noise: float = 0.01    # m/s/sqrt(Hz), unmodelled depth motion
+    heave_process_noise: float = 0.002   # m/s/sqrt(s), random walk of the heave disturbance
+    heave_initial_std: float = 0.1       # m/s, std of w after a reset
+
+    def __post_init__(self):
+        for name in ('depth_noise', 'pitch_noise', 'pitch_rate_noise', 'depth_rate_noise',
+                     'depth_process_noise', 'heave_process_noise', 'heave_initial_std'):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ConfigError(f'observer.{name}: must be finite and >= 0, got {v}')
+        if self.depth_noise <= 0.0:
+            raise ConfigError('observer.depth_noise: must be > 0 (the filter fuses depth)')
+
+
+@dataclass(frozen=True)
+class ObserverEstimate:
+    depth: float        # m
+    depth_rate: float   # m/s, -U theta + w
+    pitch: float        # rad
+    heave: float        # m/s, the constant heave disturbance w
+
+
+class DepthObserver:
+    """``update(dt, depth, pitch, pitch_rate, speed, depth_rate=None)`` once per period."""
+
+    def __init__(self, config: ObserverConfig):
+        self.config = config
+        self.reset()
+
+    def reset(self):
+        """Forget the state: the next update initializes from its measurements."""
+        self._x = None
+        self._p = None
+        self._q_prev = 0.0
+        self._u = None
+
+    @property
+    def started(self):
+        return self._x is not None
+
+    @property
+    def covariance(self):
+        return None if self._p is None else [row[:] for row in self._p]
+
+    def estimate(self):
+        if self._x is None:
+            return None
+        z, th, w = self._x
+        return ObserverEstimate(z, -self._u * th + w, th, w)
+
+    def update(self, dt, depth, pitch, pitch_rate, speed, depth_rate=None):
+        """Predict over dt with the previous pitch rate, then fuse this step's measurements.
+        Returns the ObserverEstimate. Non-finite input raises ValueError, state unchanged."""
+        vals = (dt, depth, pitch, pitch_rate, speed) + (() if depth_rate is None
+                                                        else (depth_rate,))
+        if not all(math.isfinite(v) for v in vals):
+            raise ValueError(f'observer: non-finite input dt={dt} depth={depth} pitch={pitch} '
+                             f'pitch_rate={pitch_rate} speed={speed} depth_rate={depth_rate}')
+        if dt <= 0.0:
+            raise ValueError(f'observer: dt must be > 0, got {dt}')
+        c = self.config
+        u = float(speed)
+        if self._x is None:
+            self._x = [float(depth), float(pitch), 0.0]
+            rz, rt, rw = c.depth_noise ** 2, max(c.pitch_noise ** 2, _R_MIN), \
+                c.heave_initial_std ** 2
+            self._p = [[rz, 0.0, 0.0], [0.0, rt, 0.0], [0.0, 0.0, rw]]
+            self._q_prev = float(pitch_rate)
+            self._u = u
+            if depth_rate is not None and c.use_depth_rate:
+                self._fuse((0.0, -u, 1.0), depth_rate, c.depth_rate_noise ** 2)
+            return self.estimate()
+        # -- predict with the previous input (held over dt) and the previous speed ----------
+        z, th, w = self._x
+        uo, q = self._u, self._q_prev
+        h2 = 0.5 * dt * dt
+        z = z + dt * (w - uo * th) - uo * h2 * q
+        th = th + dt * q
+        x = [z, th, w]
+        # F = [[1, -U dt, dt], [0, 1, 0], [0, 0, 1]]
+        p = self._p
+        f01, f02 = -uo * dt, dt
+        # A = F P
+        a0 = [p[0][j] + f01 * p[1][j] + f02 * p[2][j] for j in range(3)]
+        a1, a2 = p[1], p[2]
+        # P' = A F^T
+        p00 = a0[0] + a0[1] * f01 + a0[2] * f02
+        p01 = a0[1]
+        p02 = a0[2]
+        p11 = a1[1]
+        p12 = a1[2]
+        p22 = a2[2]
+        # Process noise: the pitch-rate noise through the input column g = [-U dt^2/2, dt, 0],
+        # unmodelled depth motion and the random walk of w.
+        sq = c.pitch_rate_noise ** 2
+        g0, g1 = -uo * h2, dt
+        p00 += sq * g0 * g0 + c.depth_process_noise ** 2 * dt
+        p01 += sq * g0 * g1
+        p11 += sq * g1 * g1
+        p22 += c.heave_process_noise ** 2 * dt
+        self._x = x
+        self._p = [[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]]
+        self._u = u
+        self._q_prev = float(pitch_rate)
+        # -- measurement updates (scalar, sequential) ---------------------------------------
+        self._fuse((1.0, 0.0, 0.0), depth, c.depth_noise ** 2)
+        self._fuse((0.0, 1.0, 0.0), pitch, max(c.pitch_noise ** 2, _R_MIN))
+        if depth_rate is not None and c.use_depth_rate:
+            self._fuse((0.0, -u, 1.0), depth_rate, max(c.depth_rate_noise ** 2, _R_MIN))
+        return self.estimate()
+
+    def _fuse(self, h, y, r):
+        p, x = self._p, self._x
+        ph = [p[i][0] * h[0] + p[i][1] * h[1] + p[i][2] * h[2] for i in range(3)]
+        s = h[0] * ph[0] + h[1] * ph[1] + h[2] * ph[2] + r
+        k = [v / s for v in ph]
+        innov = y - (h[0] * x[0] + h[1] * x[1] + h[2] * x[2])
+        self._x = [x[i] + k[i] * innov for i in range(3)]
+        # P - K (P h)^T, symmetric by construction (K = P h / s).
+        self._p = [[p[i][j] - k[i] * ph[j] for j in range(3)] for i in range(3)]
