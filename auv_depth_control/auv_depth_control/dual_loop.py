@@ -13,14 +13,40 @@ Modes: ``fuzzy_lead`` (v = lead(u_gain F(e_gain e, de_gain de))), ``fuzzy`` (no 
 integral term on e added to the fuzzy output. Mode switches and reconfiguration are bumpless:
 the jump in theta_ref is captured as an offset that decays with ``bumpless_time``, and the inner
 PID re-bases its integral on a gain change; the delta_s rate limit bounds what is left.
+
+Vehicle-grade extras, each off by default (the defaults are the paper's controller, unchanged
+to the bit):
+
+- ``reference`` (ReferenceModel): the depth target is shaped into a reference depth, rate and
+  acceleration within rate and acceleration limits, started from the vehicle's depth; the loops
+  and the feed-forward use the shaped reference.
+- ``observer`` (DepthObserver): the outer loop uses the filtered depth and the estimated depth
+  rate: the change of error is z_ref_rate - z_dot_hat (no difference of noisy samples; in
+  mode pid the derivative term is kd times it, the PID's own derivative filter is not used);
+  the inner loop uses the filtered pitch. With ``heave_feedforward`` the pitch that cancels
+  the estimated heave, w_hat / U, is added to the feed-forward (the observer's integral
+  action, which cannot wind up: w_hat does not depend on the loop's saturation).
+- outer integral (fuzzy: ``fuzzy_integral_gain``; pid with the observer: ``outer_pid.ki``):
+  conditional integration (held while the pitch reference is saturated in the direction it
+  pushes) and, with ``integral_band`` > 0, separation: it integrates only while
+  |e| < integral_band.
+- ``speed_scheduling``: ``update(..., speed=U)`` with the measured forward speed (floored at
+  ``min_speed``; None: ``feedforward_speed``, the fallback): the feed-forward -z_ref_rate / U,
+  the heave feed-forward w_hat / U, the observer's kinematics and the reference's rate limit
+  use U, and the outer loop's output is scaled by feedforward_speed / U (the outer loop gain is
+  proportional to U; feedforward_speed is the design speed).
+- ``lead_max_hf_gain`` > 0 refuses a lead whose high-frequency gain |K| / alpha exceeds it.
 """
 
+import copy
 from dataclasses import dataclass, field, replace
 import math
 
 from auv_depth_control.fuzzy import PAPER_FUZZY, controller_from_dict
 from auv_depth_control.lead import LeadCompensator, LeadConfig
+from auv_depth_control.observer import DepthObserver, ObserverConfig
 from auv_depth_control.pid import Pid, PidGains
+from auv_depth_control.reference import ReferenceConfig, ReferenceModel
 from auv_plant_sim.model import ConfigError
 
 __all__ = ['MODES', 'DualLoopConfig', 'DualLoopController', 'LoopOutput']
@@ -54,22 +80,39 @@ class DualLoopConfig:
     delta_rate_limit: float = 0.0      # rad/s, 0 = off
     bumpless_time: float = 2.0         # s
     default_output: float = 0.0        # fuzzy output when no rule fires
+    # -- vehicle-grade extras (all off by default: the paper's controller) --
+    reference: ReferenceConfig = ReferenceConfig()
+    observer: ObserverConfig = ObserverConfig()
+    heave_feedforward: bool = False    # add w_hat / U to the pitch feed-forward (observer)
+    speed_scheduling: bool = False     # use the measured speed given to update()
+    min_speed: float = 0.5             # m/s, floor of the measured speed
+    integral_band: float = 0.0         # m, outer integral only while |e| < band (0 = always)
+    lead_max_hf_gain: float = 0.0      # bound on |K| / alpha of the lead (0 = no bound)
 
     def __post_init__(self):
         if self.mode not in MODES:
             raise ConfigError(f'mode: must be one of {MODES}, got {self.mode!r}')
         for name in ('e_gain', 'de_gain', 'u_gain', 'fuzzy_integral_gain',
                      'fuzzy_integral_limit', 'feedforward_speed', 'pitch_limit', 'delta_limit',
-                     'delta_rate_limit', 'bumpless_time', 'de_filter'):
+                     'delta_rate_limit', 'bumpless_time', 'de_filter', 'min_speed',
+                     'integral_band', 'lead_max_hf_gain'):
             v = float(getattr(self, name))
             if not math.isfinite(v):
                 raise ConfigError(f'{name}: must be finite, got {v}')
         for name in ('e_gain', 'de_gain', 'feedforward_speed', 'pitch_limit', 'delta_limit',
                      'bumpless_time'):
             _pos(name, getattr(self, name))
+        _pos('min_speed', self.min_speed)
         for name in ('fuzzy_integral_gain', 'fuzzy_integral_limit', 'delta_rate_limit',
-                     'de_filter'):
+                     'de_filter', 'integral_band', 'lead_max_hf_gain'):
             _pos(name, getattr(self, name), allow_zero=True)
+        if self.lead_max_hf_gain > 0.0:
+            hf = abs(self.lead.gain) / self.lead.alpha
+            if hf > self.lead_max_hf_gain:
+                raise ConfigError(f'lead.alpha: high-frequency gain |K| / alpha = {hf:.6g} '
+                                  f'exceeds lead_max_hf_gain {self.lead_max_hf_gain}')
+        if self.heave_feedforward and not self.observer.enabled:
+            raise ConfigError('heave_feedforward: needs the observer (observer.enabled)')
         # Build once to validate the fuzzy tables (raises ConfigError naming the field).
         object.__setattr__(self, '_fuzzy_engine',
                            controller_from_dict(self.fuzzy, self.default_output))
@@ -98,6 +141,13 @@ class LoopOutput:
     pitch_reference_saturated: bool = False
     delta_s_saturated: bool = False
     delta_s_rate_limited: bool = False
+    reference_depth: float = math.nan     # m, shaped reference (reference model on)
+    reference_rate: float = math.nan      # m/s
+    reference_accel: float = math.nan     # m/s^2
+    depth_estimate: float = math.nan      # m (observer on)
+    depth_rate_estimate: float = math.nan  # m/s
+    heave_estimate: float = math.nan      # m/s
+    speed: float = math.nan               # m/s, the U the loops used
 
 
 class DualLoopController:
@@ -129,6 +179,12 @@ class DualLoopController:
                 self._lead.reset(u_prev, y=y)
         self._decay = math.exp(-self.dt / c.bumpless_time)
         self._de_alpha = self.dt / (c.de_filter + self.dt)
+        if first or c.observer != self._observer.config:
+            self._observer = DepthObserver(c.observer)
+        if first or c.reference != self._reference.config or \
+                c.pitch_limit != self._reference.pitch_limit:
+            self._reference = ReferenceModel(c.reference, c.pitch_limit)
+        self._vehicle = c.observer.enabled or c.reference.enabled or c.speed_scheduling
 
     def reset(self):
         self._inner.reset()
@@ -141,6 +197,9 @@ class DualLoopController:
         self._arm = False
         self._started = False
         self._lead_fresh = False
+        self._outer_i = 0.0
+        self._observer.reset()
+        self._reference.reset()
         self.last = LoopOutput()
 
     @property
@@ -168,18 +227,29 @@ class DualLoopController:
         self.reset()
         self.last = LoopOutput(delta_s=delta_s, delta_s_unlimited=delta_s)
 
-    def update(self, z_ref, z, theta, z_ref_rate=0.0, pitch_override=None):
+    def update(self, z_ref, z, theta, z_ref_rate=0.0, pitch_override=None, pitch_rate=None,
+               speed=None, depth_rate=None):
         """One control step: returns delta_s (rad); details in ``self.last``.
 
         ``pitch_override`` replaces the outer loop's pitch reference (depth-envelope failsafe).
-        Inputs must be finite (the node checks them); a non-finite input raises ValueError
-        before any state changes.
+        ``pitch_rate`` (rad/s; None: 0) feeds the observer, ``depth_rate`` (m/s, None: not
+        measured) too when ``observer.use_depth_rate``; ``speed`` (m/s, None: the fallback
+        ``feedforward_speed``) is used with ``speed_scheduling``. Without the vehicle-grade
+        extras these three are ignored. Inputs must be finite (the node checks them); a
+        non-finite input raises ValueError before any state changes.
         """
         if not (math.isfinite(z_ref) and math.isfinite(z) and math.isfinite(theta)
                 and math.isfinite(z_ref_rate)):
             raise ValueError(f'non-finite input: z_ref={z_ref}, z={z}, theta={theta}, '
                              f'z_ref_rate={z_ref_rate}')
+        for name, v in (('pitch_rate', pitch_rate), ('speed', speed),
+                        ('depth_rate', depth_rate)):
+            if v is not None and not math.isfinite(v):
+                raise ValueError(f'non-finite input: {name}={v}')
         c, dt = self.config, self.dt
+        if self._vehicle:
+            return self._update_vehicle(z_ref, z, theta, z_ref_rate, pitch_override,
+                                        pitch_rate, speed, depth_rate)
         e = z_ref - z
         if self._e_prev is None:
             de_raw = 0.0
@@ -195,15 +265,76 @@ class DualLoopController:
             v = self._outer.update(z_ref, z, dt)
             out.pitch_reference_saturated = self._outer.saturated
         else:
-            f = c.u_gain * self._fuzzy(c.e_gain * e, c.de_gain * de)
-            out.fuzzy_output = f
-            if c.mode == 'fuzzy_lead':
-                if self._lead_fresh:
-                    self._lead.reset(f)
-                    self._lead_fresh = False
-                f = self._lead(f)
-                out.lead_output = f
-            v = f + self._integral
+            v = self._fuzzy_outer(e, de, out) + self._integral
+        return self._finish(out, v, ff, e, theta, pitch_override)
+
+    def _fuzzy_outer(self, e, de, out):
+        c = self.config
+        f = c.u_gain * self._fuzzy(c.e_gain * e, c.de_gain * de)
+        out.fuzzy_output = f
+        if c.mode == 'fuzzy_lead':
+            if self._lead_fresh:
+                self._lead.reset(f)
+                self._lead_fresh = False
+            f = self._lead(f)
+            out.lead_output = f
+        return f
+
+    def _update_vehicle(self, z_ref, z, theta, z_ref_rate, pitch_override, pitch_rate, speed,
+                        depth_rate):
+        """The update with reference model, observer and/or speed scheduling."""
+        c, dt = self.config, self.dt
+        sched = c.speed_scheduling and speed is not None
+        u = max(speed, c.min_speed) if sched else c.feedforward_speed
+        scale = c.feedforward_speed / u if sched else 1.0
+        q = 0.0 if pitch_rate is None else pitch_rate
+        # Validate what the observer and reference would refuse before changing any state.
+        if c.observer.enabled:
+            obs = copy.copy(self._observer)
+            est = obs.update(dt, z, theta, q, u, depth_rate)
+        if c.reference.enabled:
+            ref = copy.copy(self._reference)
+            if not ref.started:
+                ref.reset(est.depth if c.observer.enabled else z)
+            r = ref.step(z_ref, dt, z_ref_rate, u if sched else None)
+        out = LoopOutput(speed=u)
+        if c.observer.enabled:
+            self._observer = obs
+            z, theta = est.depth, est.pitch
+            out.depth_estimate, out.depth_rate_estimate = est.depth, est.depth_rate
+            out.heave_estimate = est.heave
+        if c.reference.enabled:
+            self._reference = ref
+            z_ref, z_ref_rate = r.depth, r.rate
+            out.reference_depth, out.reference_rate, out.reference_accel = \
+                r.depth, r.rate, r.accel
+        e = z_ref - z
+        if c.observer.enabled:
+            de = z_ref_rate - est.depth_rate
+        else:
+            de_raw = 0.0 if self._e_prev is None else (e - self._e_prev) / dt
+            self._de += self._de_alpha * (de_raw - self._de)
+            de = self._de
+        self._e_prev = e
+        out.depth_error, out.depth_error_rate = e, de
+        ff = -z_ref_rate / u if c.feedforward else 0.0
+        if c.heave_feedforward:
+            ff += est.heave / u
+        out.feedforward_pitch = ff
+        if c.mode == 'pid':
+            if c.observer.enabled:
+                g = c.outer_pid
+                v = scale * (g.kp * e + g.kd * de + self._outer_i)
+            else:
+                v = scale * self._outer.update(z_ref, z, dt)
+                out.pitch_reference_saturated = self._outer.saturated
+        else:
+            v = scale * (self._fuzzy_outer(e, de, out) + self._integral)
+        return self._finish(out, v, ff, e, theta, pitch_override, scale)
+
+    def _finish(self, out, v, ff, e, theta, pitch_override, scale=None):
+        """Pitch reference from the outer output v, outer integral, inner loop."""
+        c, dt = self.config, self.dt
         theta_nom = -v + ff
         if self._arm:
             self._offset = self.last.pitch_reference - theta_nom
@@ -217,12 +348,18 @@ class DualLoopController:
         if theta_ref > lim or theta_ref < -lim:
             theta_ref = lim if theta_ref > lim else -lim
             out.pitch_reference_saturated = True
-        if c.mode != 'pid' and c.fuzzy_integral_gain > 0.0:
+        band_ok = c.integral_band <= 0.0 or abs(e) < c.integral_band
+        if c.mode != 'pid' and c.fuzzy_integral_gain > 0.0 and band_ok:
             # Conditional integration: hold while the pitch reference is saturated by it.
             grow = c.fuzzy_integral_gain * e * dt
             if not (out.pitch_reference_saturated and (grow > 0.0) == (theta_nom < 0.0)):
                 il = c.fuzzy_integral_limit
                 self._integral = min(max(self._integral + grow, -il), il)
+        if c.mode == 'pid' and c.observer.enabled and scale is not None and \
+                c.outer_pid.ki > 0.0 and band_ok:
+            grow = c.outer_pid.ki * e * dt
+            if not (out.pitch_reference_saturated and (grow > 0.0) == (theta_nom < 0.0)):
+                self._outer_i = min(max(self._outer_i + grow, -c.pitch_limit), c.pitch_limit)
         out.pitch_reference = theta_ref
         out.pitch_error = theta - theta_ref
         # Inner loop: u = PID(theta_ref - theta), delta_s = -u, within the amplitude and rate

@@ -20,11 +20,14 @@ from auv_plant_sim.simulator import (ActuatorConfig, DepthPlanePlant, Disturbanc
                                      NoiseConfig)
 
 __all__ = ['Scenario', 'PAPER_SCENARIOS', 'ROBUSTNESS_CASES', 'run_scenario',
-           'scenario_metrics', 'scenario_parameters', 'SERIES']
+           'scenario_metrics', 'scenario_parameters', 'SERIES', 'EXTRA_SERIES']
 
 SERIES = ('t', 'depth_setpoint', 'depth_setpoint_rate', 'depth', 'depth_true', 'depth_rate',
           'pitch', 'pitch_rate', 'pitch_reference', 'fuzzy_output', 'lead_output',
           'delta_s', 'delta_s_actual')
+# Recorded too (not part of the paper's series): the vehicle-grade controller's internals.
+EXTRA_SERIES = ('reference_depth', 'reference_rate', 'depth_estimate', 'depth_rate_estimate',
+                'heave_estimate', 'speed')
 
 
 @dataclass(frozen=True)
@@ -71,8 +74,12 @@ for _f in (0.7, 1.3):
 
 
 def run_scenario(scenario, controller_config, model, control_rate=50.0, plant_rate=None,
-                 actuator=ActuatorConfig(), noise=NoiseConfig(), record=True):
-    """Run ``scenario`` in closed loop; returns a dict of numpy arrays (see ``SERIES``)."""
+                 actuator=ActuatorConfig(), noise=NoiseConfig(), record=True,
+                 measured_speed=True):
+    """Run ``scenario`` in closed loop; returns a dict of numpy arrays (see ``SERIES`` and
+    ``EXTRA_SERIES``). The controller gets the measured pitch rate and depth rate, and the
+    plant's true forward speed unless ``measured_speed`` is False (it then uses its fallback);
+    the paper's controller ignores all three."""
     dt = 1.0 / control_rate
     sub = 1 if plant_rate is None else int(round(plant_rate / control_rate))
     if sub < 1 or abs(sub * control_rate - (plant_rate or control_rate)) > 1e-9:
@@ -83,13 +90,18 @@ def run_scenario(scenario, controller_config, model, control_rate=50.0, plant_ra
     sp = SetpointGenerator(scenario.setpoint)
     n = int(round(scenario.duration * control_rate)) + 1
     rows = np.empty((n, len(SERIES))) if record else None
+    extra = np.empty((n, len(EXTRA_SERIES))) if record else None
     for k in range(n):
         t = k * dt
         meas = plant.measure()
         z_ref, z_ref_rate, _ = sp.sample(t)
-        delta = ctrl.update(z_ref, meas.depth, meas.pitch, z_ref_rate)
+        delta = ctrl.update(z_ref, meas.depth, meas.pitch, z_ref_rate,
+                            pitch_rate=meas.pitch_rate, depth_rate=meas.depth_rate,
+                            speed=meas.speed if measured_speed else None)
         if record:
             out = ctrl.last
+            extra[k] = (out.reference_depth, out.reference_rate, out.depth_estimate,
+                        out.depth_rate_estimate, out.heave_estimate, out.speed)
             rows[k] = (t, z_ref, z_ref_rate, meas.depth, plant.state[1], meas.depth_rate,
                        meas.pitch, meas.pitch_rate, out.pitch_reference, out.fuzzy_output,
                        out.lead_output, delta, plant.delta_s)
@@ -97,7 +109,9 @@ def run_scenario(scenario, controller_config, model, control_rate=50.0, plant_ra
             plant.step(delta)
     if not record:
         return None
-    return {name: rows[:, i].copy() for i, name in enumerate(SERIES)}
+    res = {name: rows[:, i].copy() for i, name in enumerate(SERIES)}
+    res.update({name: extra[:, i].copy() for i, name in enumerate(EXTRA_SERIES)})
+    return res
 
 
 def scenario_metrics(scenario, s):
