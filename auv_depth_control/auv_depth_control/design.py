@@ -1,0 +1,327 @@
+"""Loop design with margins: frequency responses of both loops including the stern plane's
+first-order lag, the sample-and-hold delay and the rate limit, margins of any configuration
+(Ziegler-Nichols included), and a numeric design of both loops for stated margins.
+
+Loops (the sign inversions of the plant and of delta_s = -u cancel, see dual_loop):
+
+    inner  L_i(s) = C_i(s) A(s) e^{-s T_d} (-G(s)),  G = theta/delta_s,  A = 1/(tau s + 1)
+    outer  L_o(s) = C_o(s) T_i(s) U / s,             T_i = L_i / (1 + L_i) (theta/theta_ref)
+
+T_d = dt / 2 is the zero-order hold's delay (the command is computed from the sample at t_k and
+held over the period). The outer controller C_o is the outer PID, or the fuzzy map's small-signal
+gains (slopes at the origin) times the lead; with the observer the change of error is the
+estimated depth rate, taken as ideal (its lag is far above the outer crossover).
+
+Rate limit: a rate limiter driven by a sinusoid of amplitude A at w has a describing function
+that depends on x = A w / R only; its phase lag, turned into an equivalent delay at the inner
+crossover, is ``rate_limit_delay``. ``margins`` reports the delta_s amplitude at the inner
+crossover at which that lag eats the whole phase margin (a limit cycle can start there).
+
+Design (``design``): the inner PID and the outer PD(+I) maximize the integral gain (Astrom and
+Hagglund's MIGO: the integrated error after a load disturbance is 1/ki) under a bound on the
+maximum sensitivity Ms and lower bounds on the phase and gain margins, on EVERY plant of the
+robustness set (M_q, M_theta, M_delta_s, U x 0.7 and x 1.3, one at a time and all together),
+with the actuator lag, the hold's delay and an equivalent delay for the rate limit; the inner
+controller's high-frequency gain is bounded too (noise). scipy's differential evolution, fixed
+seed: deterministic.
+
+    loop_design [--preset table1] [--tau 0.1] [--rate-limit 0.5] [--rate 50]
+"""
+
+import argparse
+from dataclasses import dataclass
+import math
+import sys
+
+import numpy as np
+from scipy.optimize import differential_evolution
+
+from auv_depth_control.pid import PidGains
+from auv_plant_sim.model import PRESETS, model_from_preset
+
+__all__ = ['Margins', 'LoopMargins', 'margins', 'loop_margins', 'config_margins',
+           'rate_limiter_df', 'design', 'DesignResult', 'robust_models', 'main']
+
+W = np.logspace(-3, 2.5, 6000)
+
+
+@dataclass(frozen=True)
+class Margins:
+    phase_margin_deg: float   # at the (last) gain crossover; nan if |L| never crosses 1
+    gain_margin_db: float     # at the first phase crossover above crossover; inf if none
+    delay_margin_s: float     # PM / w_c
+    crossover: float          # rad/s
+    ms: float                 # max |1 / (1 + L)|
+
+
+def margins(l, w=W):
+    """Margins of the open loop ``l`` (complex array on the grid ``w``)."""
+    mag = np.abs(l)
+    ph = np.unwrap(np.angle(l))
+    # Reference the phase so that it starts in (-2 pi, 0] (loops with integrators: -90..-180).
+    ph -= 2 * np.pi * np.ceil(ph[0] / (2 * np.pi))
+    ms = float(np.max(1.0 / np.abs(1.0 + l)))
+    above = mag >= 1.0
+    idx = np.nonzero(above[:-1] & ~above[1:])[0]
+    if len(idx) == 0:
+        return Margins(math.nan, math.inf, math.nan, math.nan, ms)
+    i = idx[-1]
+    f = (0.0 - math.log(mag[i])) / (math.log(mag[i + 1]) - math.log(mag[i]))
+    wc = float(math.exp(math.log(w[i]) + f * (math.log(w[i + 1]) - math.log(w[i]))))
+    phc = float(ph[i] + f * (ph[i + 1] - ph[i]))
+    pm = math.degrees(phc + math.pi)
+    pm = (pm + 180.0) % 360.0 - 180.0
+    # Phase crossovers (-180 deg + k 360) with gain: the smallest 1/|L| above 1 crossing.
+    gm = math.inf
+    k = np.floor((ph + np.pi) / (2 * np.pi))
+    cross = np.nonzero(np.diff(k) != 0)[0]
+    for j in cross:
+        g = 1.0 / max(mag[j], mag[j + 1])
+        if mag[j] < 1.0 and w[j] > wc * 0.999:
+            gm = min(gm, g)
+    dm = math.radians(pm) / wc if pm > 0 else 0.0
+    return Margins(pm, 20.0 * math.log10(gm) if math.isfinite(gm) else math.inf, dm, wc, ms)
+
+
+def _pid(g, s):
+    c = g.kp + g.ki / s
+    if g.kd > 0.0:
+        c = c + g.kd * s / (g.derivative_filter * s + 1.0)
+    return c
+
+
+def inner_loop(model, gains, tau=0.0, dt=0.02, extra_delay=0.0, w=W):
+    s = 1j * w
+    a_q, a_theta, b, _ = model.coefficients
+    g = b / (s * s - a_q * s - a_theta)
+    act = 1.0 / (tau * s + 1.0)
+    return _pid(gains, s) * act * np.exp(-s * (0.5 * dt + extra_delay)) * (-g)
+
+
+def outer_controller(config, w=W):
+    """Small-signal outer controller C_o(jw) of a DualLoopConfig (rad of pitch per m)."""
+    s = 1j * w
+    c = config
+    if c.mode == 'pid':
+        if c.observer.enabled:
+            g = c.outer_pid
+            return g.kp + g.ki / s + g.kd * s
+        return _pid(c.outer_pid, s)
+    ke, kde = fuzzy_slopes(config)
+    de_path = s / (c.de_filter * s + 1.0) if not c.observer.enabled else s
+    out = c.u_gain * (ke * c.e_gain + kde * c.de_gain * de_path)
+    if c.mode == 'fuzzy_lead':
+        ld = c.lead
+        out = out * ld.gain * (ld.time_constant * s + 1.0) / (ld.alpha * ld.time_constant * s
+                                                                 + 1.0)
+    if c.fuzzy_integral_gain > 0.0:
+        out = out + c.fuzzy_integral_gain / s
+    return out
+
+
+def fuzzy_slopes(config, h=0.05):
+    """Slopes of the fuzzy map at the origin, per unit of its (scaled) inputs: central
+    differences over +-h of each universe's half width (the map is piecewise smooth)."""
+    f = config.fuzzy_engine
+    u1 = f.input1.universe[1] * h
+    u2 = f.input2.universe[1] * h
+    return (f(u1, 0.0) - f(-u1, 0.0)) / (2 * u1), (f(0.0, u2) - f(0.0, -u2)) / (2 * u2)
+
+
+def outer_loop(config, model, inner_gains=None, tau=0.0, dt=0.02, extra_delay=0.0, w=W,
+               speed_ratio=1.0):
+    """L_o(jw); ``speed_ratio`` = U_scheduled / U_true (1 with speed scheduling, else the
+    ratio of the fallback to the true speed scales the loop gain)."""
+    li = inner_loop(model, inner_gains or config.inner_pid, tau, dt, extra_delay, w)
+    ti = li / (1.0 + li)
+    u = -model.coefficients[3]
+    return outer_controller(config, w) * ti * u / (1j * w) / speed_ratio
+
+
+def rate_limiter_df(x, n=4096):
+    """Describing function (complex gain of the fundamental) of a rate limiter for a sinusoid
+    whose peak rate is x times the limit (x <= 1: 1, linear)."""
+    if x <= 1.0:
+        return 1.0 + 0j
+    t = np.linspace(0.0, 2 * np.pi * 6, 6 * n, endpoint=False)
+    u = np.sin(t)
+    step = (2 * np.pi / n) / x     # the limit on du per sample, for a unit-amplitude input
+    y = np.empty_like(u)
+    prev = 0.0
+    for k in range(len(u)):
+        prev = min(max(u[k], prev - step), prev + step)
+        y[k] = prev
+    tt, yy = t[-n:], y[-n:]
+    b1 = 2.0 * np.mean(yy * np.sin(tt))
+    a1 = 2.0 * np.mean(yy * np.cos(tt))
+    return complex(b1, a1)
+
+
+@dataclass(frozen=True)
+class LoopMargins:
+    inner: Margins
+    outer: Margins
+    rate_limit_amplitude: float   # rad: delta_s amplitude at inner crossover that eats the PM
+
+
+def loop_margins(config, model, tau=0.0, dt=0.02, rate_limit=0.0, speed_ratio=1.0):
+    """Margins of both loops of a DualLoopConfig on ``model`` with the actuator lag ``tau``."""
+    mi = margins(inner_loop(model, config.inner_pid, tau, dt))
+    mo = margins(outer_loop(config, model, tau=tau, dt=dt, speed_ratio=speed_ratio))
+    amp = math.nan
+    if rate_limit > 0.0 and math.isfinite(mi.phase_margin_deg) and mi.phase_margin_deg > 0:
+        # Smallest x whose describing-function phase lag equals the phase margin.
+        for x in np.linspace(1.0, 20.0, 400):
+            if -math.degrees(np.angle(rate_limiter_df(x, 512))) >= mi.phase_margin_deg:
+                amp = x * rate_limit / mi.crossover
+                break
+        else:
+            amp = math.inf
+    return LoopMargins(mi, mo, amp)
+
+
+config_margins = loop_margins
+
+
+def robust_models(model):
+    """The robustness set: nominal, each of M_q, M_theta, M_delta_s, U x 0.7 and x 1.3, and
+    all together."""
+    out = [model]
+    for k in ('m_q', 'm_theta', 'm_delta_s', 'u'):
+        for f in (0.7, 1.3):
+            out.append(model.scaled(**{k: f}))
+    for f in (0.7, 1.3):
+        out.append(model.scaled(m_q=f, m_theta=f, m_delta_s=f, u=f))
+    return out
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    inner: PidGains
+    outer: PidGains
+    worst_inner: Margins
+    worst_outer: Margins
+
+
+def _worst(ms):
+    return Margins(min(m.phase_margin_deg for m in ms), min(m.gain_margin_db for m in ms),
+                   min(m.delay_margin_s for m in ms), min(m.crossover for m in ms),
+                   max(m.ms for m in ms))
+
+
+def _ok(m, pm, gm, ms_max):
+    return (math.isfinite(m.phase_margin_deg) and m.phase_margin_deg >= pm
+            and m.gain_margin_db >= gm and m.ms <= ms_max)
+
+
+def design(model, tau=0.1, dt=0.02, rate_limit=0.5, inner_pm=50.0, inner_gm=8.0,
+           inner_ms=1.6, outer_pm=50.0, outer_gm=8.0, outer_ms=1.6, max_hf_gain=30.0,
+           tf=0.05, outer_ki=True, speed_scheduled=True, seed=1, maxiter=60):
+    """Inner PID and outer PD(+I) maximizing ki under the margins on the robustness set.
+
+    The rate limit enters as an equivalent delay: at the rate limiter's onset (x = 2) its
+    phase lag at the inner crossover, for a crossover of about 1.5 rad/s. Outer loop: with
+    speed scheduling the U variations of the set are divided out (speed_ratio 1).
+    """
+    models = robust_models(model)
+    lag = -np.angle(rate_limiter_df(2.0, 512)) / 1.5 if rate_limit > 0.0 else 0.0
+
+    def inner_cost(p):
+        kp, ki, kd = p
+        g = PidGains(kp=kp, ki=ki, kd=kd, derivative_filter=tf)
+        if kd / tf + kp > max_hf_gain:
+            return 1e3 + kd / tf
+        pen = 0.0
+        for m in models:
+            mm = margins(inner_loop(m, g, tau, dt, lag))
+            if not _ok(mm, inner_pm, inner_gm, inner_ms):
+                pm = mm.phase_margin_deg if math.isfinite(mm.phase_margin_deg) else -90
+                pen += max(0.0, inner_pm - pm) + 10 * max(0.0, inner_gm - mm.gain_margin_db) \
+                    + 100 * max(0.0, mm.ms - inner_ms)
+        return 100.0 + pen if pen > 0 else -ki
+
+    r = differential_evolution(inner_cost, [(0.1, 10.0), (0.0, 10.0), (0.0, 3.0)], seed=seed,
+                               maxiter=maxiter, popsize=12, tol=1e-6, polish=False)
+    kp, ki, kd = r.x
+    inner = PidGains(kp=float(kp), ki=float(ki), kd=float(kd), derivative_filter=tf,
+                     name='inner_pid')
+
+    from auv_depth_control.dual_loop import DualLoopConfig
+    from auv_depth_control.observer import ObserverConfig
+
+    def outer_cfg(p):
+        okp, oki, okd = p
+        return DualLoopConfig(mode='pid', inner_pid=inner, observer=ObserverConfig(True),
+                              outer_pid=PidGains(kp=okp, ki=oki if outer_ki else 0.0, kd=okd,
+                                                 name='outer_pid'))
+
+    def outer_cost(p):
+        cfg = outer_cfg(p)
+        pen = 0.0
+        for m in models:
+            ratio = 1.0 if speed_scheduled else model.coefficients[3] / m.coefficients[3]
+            mm = margins(outer_loop(cfg, m, tau=tau, dt=dt, extra_delay=lag,
+                                    speed_ratio=ratio))
+            if not _ok(mm, outer_pm, outer_gm, outer_ms):
+                pm = mm.phase_margin_deg if math.isfinite(mm.phase_margin_deg) else -90
+                pen += max(0.0, outer_pm - pm) + 10 * max(0.0, outer_gm - mm.gain_margin_db) \
+                    + 100 * max(0.0, mm.ms - outer_ms)
+        if pen > 0:
+            return 100.0 + pen
+        return -(p[1] if outer_ki else p[0])
+
+    r = differential_evolution(outer_cost, [(0.01, 1.0), (0.0, 0.3), (0.0, 2.0)], seed=seed,
+                               maxiter=maxiter, popsize=12, tol=1e-6, polish=False)
+    okp, oki, okd = r.x
+    outer = PidGains(kp=float(okp), ki=float(oki) if outer_ki else 0.0, kd=float(okd),
+                     name='outer_pid')
+    cfg = outer_cfg(r.x)
+    wi = _worst([margins(inner_loop(m, inner, tau, dt, lag)) for m in models])
+    wo = _worst([margins(outer_loop(cfg, m, tau=tau, dt=dt, extra_delay=lag)) for m in models])
+    return DesignResult(inner, outer, wi, wo)
+
+
+def _fmt(m):
+    return (f'PM {m.phase_margin_deg:6.1f} deg  GM {m.gain_margin_db:6.1f} dB  '
+            f'DM {m.delay_margin_s:6.3f} s  wc {m.crossover:6.3f} rad/s  Ms {m.ms:5.2f}')
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description='Loop design with margins (both loops).')
+    p.add_argument('--preset', default='table1', choices=sorted(PRESETS))
+    p.add_argument('--tau', type=float, default=0.1, help='actuator lag, s')
+    p.add_argument('--rate-limit', type=float, default=0.5, help='actuator rate limit, rad/s')
+    p.add_argument('--rate', type=float, default=50.0, help='control rate, Hz')
+    p.add_argument('--design', action='store_true', help='run the numeric design too')
+    args = p.parse_args(argv)
+    from auv_depth_control.config import default_controller_config
+    from auv_depth_control.vehicle import vehicle_config
+    model = model_from_preset(args.preset)
+    dt = 1.0 / args.rate
+    confs = [('paper fuzzy_lead', default_controller_config(mode='fuzzy_lead')),
+             ('paper fuzzy', default_controller_config(mode='fuzzy')),
+             ('paper pid (Z-N)', default_controller_config(mode='pid'))]
+    for mode in ('pid', 'fuzzy'):
+        confs.append((f'vehicle {mode}', vehicle_config(mode=mode)))
+    print(f'plant {args.preset}, actuator lag {args.tau} s, rate limit {args.rate_limit} '
+          f'rad/s, {args.rate} Hz (hold delay {dt / 2:.3f} s)')
+    for name, cfg in confs:
+        for tau in (0.0, args.tau):
+            lm = loop_margins(cfg, model, tau, dt, args.rate_limit)
+            print(f'{name:18s} tau={tau:4.2f}  inner: {_fmt(lm.inner)}')
+            print(f'{"":18s}            outer: {_fmt(lm.outer)}')
+            print(f'{"":18s}            rate limit: a delta_s swing of '
+                  f'{lm.rate_limit_amplitude:.3g} rad at the inner crossover eats the PM')
+    if args.design:
+        r = design(model, args.tau, dt, args.rate_limit)
+        print('design (worst case over the robustness set):')
+        for loop, g in (('inner_pid', r.inner), ('outer_pid', r.outer)):
+            print(f'  {loop}: kp {g.kp:.4g} ki {g.ki:.4g} kd {g.kd:.4g} '
+                  f'derivative_filter {g.derivative_filter:.4g}')
+        print(f'  inner worst: {_fmt(r.worst_inner)}')
+        print(f'  outer worst: {_fmt(r.worst_outer)}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
