@@ -35,6 +35,8 @@ to the bit):
   the heave feed-forward w_hat / U, the observer's kinematics and the reference's rate limit
   use U, and the outer loop's output is scaled by feedforward_speed / U (the outer loop gain is
   proportional to U; feedforward_speed is the design speed).
+- ``feedforward_lead_time`` T (with the reference model): theta_ff = -(z_r_dot + T z_r_ddot)
+  / U, anticipating the inner loop's lag.
 - ``lead_max_hf_gain`` > 0 refuses a lead whose high-frequency gain |K| / alpha exceeds it.
 """
 
@@ -88,6 +90,7 @@ class DualLoopConfig:
     min_speed: float = 0.5             # m/s, floor of the measured speed
     integral_band: float = 0.0         # m, outer integral only while |e| < band (0 = always)
     lead_max_hf_gain: float = 0.0      # bound on |K| / alpha of the lead (0 = no bound)
+    feedforward_lead_time: float = 0.0  # s, theta_ff = -(z_r_dot + T z_r_ddot) / U (reference)
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -95,7 +98,7 @@ class DualLoopConfig:
         for name in ('e_gain', 'de_gain', 'u_gain', 'fuzzy_integral_gain',
                      'fuzzy_integral_limit', 'feedforward_speed', 'pitch_limit', 'delta_limit',
                      'delta_rate_limit', 'bumpless_time', 'de_filter', 'min_speed',
-                     'integral_band', 'lead_max_hf_gain'):
+                     'integral_band', 'lead_max_hf_gain', 'feedforward_lead_time'):
             v = float(getattr(self, name))
             if not math.isfinite(v):
                 raise ConfigError(f'{name}: must be finite, got {v}')
@@ -104,7 +107,8 @@ class DualLoopConfig:
             _pos(name, getattr(self, name))
         _pos('min_speed', self.min_speed)
         for name in ('fuzzy_integral_gain', 'fuzzy_integral_limit', 'delta_rate_limit',
-                     'de_filter', 'integral_band', 'lead_max_hf_gain'):
+                     'de_filter', 'integral_band', 'lead_max_hf_gain',
+                     'feedforward_lead_time'):
             _pos(name, getattr(self, name), allow_zero=True)
         if self.lead_max_hf_gain > 0.0:
             hf = abs(self.lead.gain) / self.lead.alpha
@@ -318,6 +322,9 @@ class DualLoopController:
         self._e_prev = e
         out.depth_error, out.depth_error_rate = e, de
         ff = -z_ref_rate / u if c.feedforward else 0.0
+        if c.feedforward and c.reference.enabled and c.feedforward_lead_time > 0.0:
+            # Anticipate the inner loop's lag with the reference's acceleration.
+            ff -= c.feedforward_lead_time * r.accel / u
         if c.heave_feedforward:
             ff += est.heave / u
         out.feedforward_pitch = ff

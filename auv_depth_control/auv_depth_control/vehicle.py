@@ -1,8 +1,10 @@
 """The vehicle-grade controller configuration, as flat parameters (the names the ROS schema will
 use), and its DualLoopConfig.
 
-Gains from ``loop_design --design`` (design.design on table1, stern plane lag 0.1 s, rate limit
-0.5 rad/s, 50 Hz), rounded; the fuzzy scalings make the fuzzy map's small-signal slopes equal
+Inner PID from ``design.design(table1, rate_limit=0, max_hf_gain=60)`` (worst case over the
+robustness set: PM 50 deg, GM 23 dB, Ms 1.21 with the 0.1 s lag and the hold), rounded; the outer
+PD(+I) set by hand below what that design returned (it ran to its ki bound) and checked with
+``loop_margins`` and the acceptance runs; the fuzzy scalings make the fuzzy map's small-signal slopes equal
 the designed outer PD (e: kp, de: kd), with the output saturating at the pitch limit.
 """
 
@@ -27,10 +29,10 @@ _EXISTING = {
     'outer_pid.ki': 0.01,
     'outer_pid.kd': 0.3,
     'outer_pid.derivative_filter': 0.0,
-    'fuzzy.e_gain': 1.0,
-    'fuzzy.de_gain': 1.0,
-    'fuzzy.u_gain': 1.0,
-    'fuzzy.integral_gain': 0.019,
+    'fuzzy.e_gain': 4.52,
+    'fuzzy.de_gain': 6.78,
+    'fuzzy.u_gain': 1.33,
+    'fuzzy.integral_gain': 0.01,
     'fuzzy.integral_limit': 0.1,
     'lead.gain': 1.0,
     'lead.time_constant': 2.0,
@@ -44,7 +46,7 @@ NEW_PARAMS = {
     'reference.enabled': (True, False, '', None),
     'reference.bandwidth': (0.55, 0.5, 'rad/s', (1e-3, 100.0)),
     'reference.max_rate': (0.65, 1.0, 'm/s', (1e-3, 100.0)),
-    'reference.max_accel': (0.2, 0.1, 'm/s^2', (1e-4, 100.0)),
+    'reference.max_accel': (0.25, 0.1, 'm/s^2', (1e-4, 100.0)),
     'reference.speed_margin': (0.87, 0.0, '', (0.0, 1.0)),
     'observer.enabled': (True, False, '', None),
     'observer.depth_noise': (0.02, 0.02, 'm', (1e-6, 100.0)),
@@ -53,13 +55,14 @@ NEW_PARAMS = {
     'observer.depth_rate_noise': (0.02, 0.02, 'm/s', (0.0, 10.0)),
     'observer.use_depth_rate': (False, False, '', None),
     'observer.depth_process_noise': (0.01, 0.01, 'm/s/sqrt(Hz)', (0.0, 10.0)),
-    'observer.heave_process_noise': (0.002, 0.002, 'm/s/sqrt(s)', (0.0, 10.0)),
+    'observer.heave_process_noise': (0.004, 0.002, 'm/s/sqrt(s)', (0.0, 10.0)),
     'observer.heave_initial_std': (0.1, 0.1, 'm/s', (0.0, 10.0)),
     'heave_feedforward': (True, False, '', None),
     'speed_scheduling': (True, False, '', None),
     'min_speed': (0.5, 0.5, 'm/s', (1e-3, 100.0)),
     'integral_band': (1.0, 0.0, 'm (0 = always)', (0.0, 1e9)),
     'lead.max_hf_gain': (3.0, 0.0, '(0 = no bound)', (0.0, 1e9)),
+    'feedforward.lead_time': (0.5, 0.0, 's', (0.0, 100.0)),
 }
 
 VEHICLE_PARAMS = dict(_EXISTING, **{k: v[0] for k, v in NEW_PARAMS.items()})
@@ -82,4 +85,5 @@ def vehicle_config(params=None, **overrides):
                             heave_feedforward=p['heave_feedforward'],
                             speed_scheduling=p['speed_scheduling'], min_speed=p['min_speed'],
                             integral_band=p['integral_band'],
-                            lead_max_hf_gain=p['lead.max_hf_gain'])
+                            lead_max_hf_gain=p['lead.max_hf_gain'],
+                            feedforward_lead_time=p['feedforward.lead_time'])

@@ -140,7 +140,7 @@ def evaluate(cfg, model, seed=1, robustness=True):
             if case == 'nominal':
                 continue
             mdl = model.scaled(**f)
-            _, s = _run('step10', cfg, mdl, seed + 6)
+            _, s = _run('step10', cfg, mdl, seed + 6, duration=140.0)   # p2p over 80..140 s
             actuator(s)
             st = settling_time(s['t'], s['depth_true'], 0.0, 10.0, 0.2)
             st = math.inf if math.isnan(st) else st
