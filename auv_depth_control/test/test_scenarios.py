@@ -15,8 +15,8 @@ import pytest
 
 from auv_depth_control.config import default_controller_config
 from auv_depth_control.dual_loop import MODES
-from auv_depth_control.scenarios import (PAPER_SCENARIOS, ROBUSTNESS_CASES, SERIES, Scenario,
-                                         run_scenario, scenario_metrics, with_duration)
+from auv_depth_control.scenarios import (EXTRA_SERIES, PAPER_SCENARIOS, ROBUSTNESS_CASES, SERIES,
+                                         Scenario, run_scenario, scenario_metrics, with_duration)
 from auv_plant_sim.model import ConfigError, model_from_preset
 
 MODEL = model_from_preset('table1')
@@ -47,7 +47,7 @@ def test_every_paper_scenario_runs(runs, mode, name):
     s, m = runs(mode, name)
     sc = PAPER_SCENARIOS[name]
     n = int(round(sc.duration * RATE)) + 1
-    assert set(s) == set(SERIES)
+    assert set(s) == set(SERIES) | set(EXTRA_SERIES)
     for key in SERIES:
         assert s[key].shape == (n,) and np.all(np.isfinite(s[key])), key
     assert_allclose(s['t'], np.arange(n) / RATE, rtol=0, atol=1e-9)
