@@ -87,31 +87,31 @@
 /**/depth_controller:
   ros__parameters:
     # outer loop: fuzzy_lead | fuzzy | pid
-    mode: fuzzy_lead
+    mode: pid
     # control rate, Hz
     rate_hz: 50.0
     # limit on the pitch reference, rad
-    pitch_limit: 0.35
+    pitch_limit: 0.25
     # limit on |delta_s|, rad
     delta_limit: 0.4
     # limit on the delta_s rate, rad/s (0 = off)
-    delta_rate_limit: 0.0
+    delta_rate_limit: 0.5
     # decay time of the bumpless-transfer offset, s
     bumpless_time: 2.0
     # scaling of the depth error into the e universe, 1/m
-    fuzzy.e_gain: 2.0
+    fuzzy.e_gain: 4.52
     # scaling of the error rate into the de universe, s/m
-    fuzzy.de_gain: 1.0
+    fuzzy.de_gain: 6.78
     # scaling of the fuzzy output, rad per unit
-    fuzzy.u_gain: 3.0
+    fuzzy.u_gain: 1.33
     # filter time constant on the error rate, s
     fuzzy.de_filter: 0.0
     # output when no rule fires
     fuzzy.default_output: 0.0
     # integral action on e in the fuzzy outer loop, rad/(m s) (0 = off, as in the paper)
-    fuzzy.integral_gain: 0.0
+    fuzzy.integral_gain: 0.01
     # limit of that integral term, rad
-    fuzzy.integral_limit: 0.2
+    fuzzy.integral_limit: 0.1
     # [lo, hi] of e (e_gain * m); inputs are clipped to it
     fuzzy.e.universe: [-4.0, 4.0]
     # labels of the e sets
@@ -164,35 +164,78 @@
     # lead T, s
     lead.time_constant: 2.0
     # lead alpha, 0 < alpha < 1
-    lead.alpha: 0.1
+    lead.alpha: 0.4
+    # refuse a lead whose high-frequency gain |K| / alpha exceeds this (0 = no bound)
+    lead.max_hf_gain: 3.0
     # depth PID (mode pid) proportional gain
-    outer_pid.kp: 0.1908
+    outer_pid.kp: 0.15
     # depth PID (mode pid) integral gain, per s
-    outer_pid.ki: 0.1327
+    outer_pid.ki: 0.01
     # depth PID (mode pid) derivative gain, s
-    outer_pid.kd: 0.06861
+    outer_pid.kd: 0.3
     # depth PID (mode pid) derivative filter time constant, s
-    outer_pid.derivative_filter: 0.03595
+    outer_pid.derivative_filter: 0.0
     # none | clamp | back_calculation
     outer_pid.anti_windup: back_calculation
     # back-calculation time constant, s (0 = sqrt(Ti Td) or Ti)
     outer_pid.tracking_time: 0.0
     # pitch PID proportional gain
-    inner_pid.kp: 9.602
+    inner_pid.kp: 2.58
     # pitch PID integral gain, per s
-    inner_pid.ki: 10.52
+    inner_pid.ki: 2.48
     # pitch PID derivative gain, s
-    inner_pid.kd: 2.191
+    inner_pid.kd: 2.86
     # pitch PID derivative filter time constant, s
-    inner_pid.derivative_filter: 0.02282
+    inner_pid.derivative_filter: 0.05
     # none | clamp | back_calculation
     inner_pid.anti_windup: back_calculation
     # back-calculation time constant, s (0 = sqrt(Ti Td) or Ti)
     inner_pid.tracking_time: 0.0
-    # add theta_ff = -z_ref_rate / U
-    feedforward.enabled: false
-    # U for the feed-forward, m/s
+    # add theta_ff = -(z_ref_rate + T z_ref_accel) / U
+    feedforward.enabled: true
+    # U for the feed-forward (and the design speed of the scheduled gains), m/s
     feedforward.speed: 3.0
+    # T of the reference-acceleration term, s
+    feedforward.lead_time: 0.5
+    # add the observer's heave estimate w / U to the pitch feed-forward (needs observer.enabled)
+    heave_feedforward: true
+    # use the measured forward speed (state.speed) in the feed-forward, observer and reference, and
+    # scale the outer loop by U_design / U
+    speed_scheduling: true
+    # floor of the measured speed used by the scheduling, m/s
+    min_speed: 0.5
+    # the outer loop integrates only while |e| < this, m (0 = always)
+    integral_band: 1.0
+    # shape the depth target with the reference model (rate and acceleration limits); off = follow
+    # the setpoint as given
+    reference.enabled: true
+    # natural frequency of the critically damped reference filter, rad/s
+    reference.bandwidth: 0.55
+    # limit of the reference depth rate, m/s
+    reference.max_rate: 0.65
+    # limit of the reference acceleration, m/s^2
+    reference.max_accel: 0.25
+    # rate limit <= margin U sin(pitch_limit) (0 = max_rate only)
+    reference.speed_margin: 0.87
+    # estimate depth, depth rate and heave with the Kalman filter and feed the loops its estimates
+    # (off = raw measurements)
+    observer.enabled: true
+    # std of the depth measurement, m
+    observer.depth_noise: 0.02
+    # std of the pitch measurement, rad
+    observer.pitch_noise: 0.001
+    # std of the pitch-rate measurement, rad/s
+    observer.pitch_rate_noise: 0.002
+    # std of a measured depth rate, m/s
+    observer.depth_rate_noise: 0.02
+    # fuse the state's depth_rate (when a navigation system measures it)
+    observer.use_depth_rate: false
+    # unmodelled depth motion, m/s/sqrt(Hz)
+    observer.depth_process_noise: 0.01
+    # random walk of the heave disturbance, m/s/sqrt(s)
+    observer.heave_process_noise: 0.004
+    # std of the heave estimate after a reset, m/s
+    observer.heave_initial_std: 0.1
     # state or setpoint older than this is stale, s
     watchdog.timeout: 0.5
     # command sent while data is stale, rad

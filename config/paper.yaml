@@ -7,6 +7,7 @@
 # defaults (config/autopilot.yaml, the vehicle configuration) never changes them.
 # Units: SI and radians; depth positive down; pitch positive nose up.
 
+
 # ---- plant simulator (auv_plant_sim) ----
 /**/plant_sim:
   ros__parameters:
@@ -167,6 +168,8 @@
     lead.time_constant: 2.0
     # lead alpha, 0 < alpha < 1
     lead.alpha: 0.1
+    # refuse a lead whose high-frequency gain |K| / alpha exceeds this (0 = no bound)
+    lead.max_hf_gain: 0.0
     # depth PID (mode pid) proportional gain
     outer_pid.kp: 0.1908
     # depth PID (mode pid) integral gain, per s
@@ -191,10 +194,51 @@
     inner_pid.anti_windup: back_calculation
     # back-calculation time constant, s (0 = sqrt(Ti Td) or Ti)
     inner_pid.tracking_time: 0.0
-    # add theta_ff = -z_ref_rate / U
+    # add theta_ff = -(z_ref_rate + T z_ref_accel) / U
     feedforward.enabled: false
-    # U for the feed-forward, m/s
+    # U for the feed-forward (and the design speed of the scheduled gains), m/s
     feedforward.speed: 3.0
+    # T of the reference-acceleration term, s
+    feedforward.lead_time: 0.0
+    # add the observer's heave estimate w / U to the pitch feed-forward (needs observer.enabled)
+    heave_feedforward: false
+    # use the measured forward speed (state.speed) in the feed-forward, observer and reference, and
+    # scale the outer loop by U_design / U
+    speed_scheduling: false
+    # floor of the measured speed used by the scheduling, m/s
+    min_speed: 0.5
+    # the outer loop integrates only while |e| < this, m (0 = always)
+    integral_band: 0.0
+    # shape the depth target with the reference model (rate and acceleration limits); off = follow
+    # the setpoint as given
+    reference.enabled: false
+    # natural frequency of the critically damped reference filter, rad/s
+    reference.bandwidth: 0.5
+    # limit of the reference depth rate, m/s
+    reference.max_rate: 1.0
+    # limit of the reference acceleration, m/s^2
+    reference.max_accel: 0.1
+    # rate limit <= margin U sin(pitch_limit) (0 = max_rate only)
+    reference.speed_margin: 0.0
+    # estimate depth, depth rate and heave with the Kalman filter and feed the loops its estimates
+    # (off = raw measurements)
+    observer.enabled: false
+    # std of the depth measurement, m
+    observer.depth_noise: 0.02
+    # std of the pitch measurement, rad
+    observer.pitch_noise: 0.001
+    # std of the pitch-rate measurement, rad/s
+    observer.pitch_rate_noise: 0.002
+    # std of a measured depth rate, m/s
+    observer.depth_rate_noise: 0.02
+    # fuse the state's depth_rate (when a navigation system measures it)
+    observer.use_depth_rate: false
+    # unmodelled depth motion, m/s/sqrt(Hz)
+    observer.depth_process_noise: 0.01
+    # random walk of the heave disturbance, m/s/sqrt(s)
+    observer.heave_process_noise: 0.002
+    # std of the heave estimate after a reset, m/s
+    observer.heave_initial_std: 0.1
     # state or setpoint older than this is stale, s
     watchdog.timeout: 0.5
     # command sent while data is stale, rad

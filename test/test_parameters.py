@@ -96,10 +96,16 @@ def test_change_over_the_parameter_service(ros_context, executor, controller):
     fut = client.set_parameters([Parameter('lead.alpha', value=1.5)])
     assert wait_for(fut.done, 5.0, executor)
     assert not fut.result().results[0].successful
-    fut = client.set_parameters([Parameter('lead.gain', value=1.5)])
+    fut = client.set_parameters([Parameter('lead.gain', value=1.1)])
     assert wait_for(fut.done, 5.0, executor)
     assert fut.result().results[0].successful
-    assert controller.autopilot.ctrl.config.lead.gain == 1.5
+    assert controller.autopilot.ctrl.config.lead.gain == 1.1
+    # 1.5 / alpha 0.4 = 3.75: beyond lead.max_hf_gain 3, refused with the reason; 1.1 stays.
+    fut = client.set_parameters([Parameter('lead.gain', value=1.5)])
+    assert wait_for(fut.done, 5.0, executor)
+    res = fut.result().results[0]
+    assert not res.successful and 'max_hf_gain' in res.reason
+    assert controller.autopilot.ctrl.config.lead.gain == 1.1
 
 
 def _run(exe, pkg, args):

@@ -184,10 +184,11 @@ def test_replay_check_reproduces_every_command_from_mcap_without_auv_interfaces(
 
 @pytest.mark.parametrize('executable', (True, False))
 def test_replay_check_fails_when_a_gain_changes(run, tmp_path, capsys, executable):
-    """The same bag with the fuzzy output gain 3.0 -> 3.3 in an overlay file: exit 1 (from
-    the executable), and with the pitch-loop kp changed on the command line (in process)."""
+    """The same bag (default mode pid) with the depth-loop gain 0.15 -> 0.165 in an overlay
+    file: exit 1 (from the executable), and with the pitch-loop kp changed on the command line
+    (in process)."""
     overlay = tmp_path / 'changed_gain.yaml'
-    overlay.write_text('depth_controller:\n  ros__parameters:\n    fuzzy.u_gain: 3.3\n')
+    overlay.write_text('depth_controller:\n  ros__parameters:\n    outer_pid.kp: 0.165\n')
     extra = ['--params-file', str(overlay)] if executable else ['-p', 'inner_pid.kp:=9.0']
     rc, out, (compared, max_diff) = _replay_check(run['bags']['sqlite3'], *extra,
                                                   capsys=None if executable else capsys)

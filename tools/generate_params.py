@@ -59,10 +59,11 @@ def _scalar(v):
 _POINTS_PER_SET = {'triangle': 3, 'trapezoid': 4, 'left_shoulder': 2, 'right_shoulder': 2}
 
 
-def _yaml_value(spec, indent, specs):
-    v = spec.default
+def _yaml_value(spec, indent, specs, values=None):
+    v = spec.default if values is None else values[spec.name]
     if spec.name.startswith('fuzzy.') and spec.name.endswith('.points'):
-        types = specs[spec.name[:-len('points')] + 'types'].default
+        tname = spec.name[:-len('points')] + 'types'
+        types = specs[tname].default if values is None else values[tname]
         rows, i = [], 0
         for t in types:
             n = _POINTS_PER_SET[t]
@@ -78,14 +79,16 @@ def _yaml_value(spec, indent, specs):
     return ' ' + _scalar(v)
 
 
-def render_yaml():
-    out = [YAML_HEADER]
+def render_yaml(values=None, header=YAML_HEADER):
+    """The YAML of every node; ``values`` ({node: {name: value}}) replaces the defaults."""
+    out = [header]
     for node, pkg, specs, what in NODES:
         out.append(f'\n# ---- {what} ({pkg}) ----\n/**/{node}:\n  ros__parameters:\n')
         by_name = {s.name: s for s in specs}
         for s in specs:
             out += [f'    # {line}\n' for line in textwrap.wrap(s.description, 93)]
-            out.append(f'    {s.name}:{_yaml_value(s, "    ", by_name)}\n')
+            vals = None if values is None else values[node]
+            out.append(f'    {s.name}:{_yaml_value(s, "    ", by_name, vals)}\n')
     return ''.join(out)
 
 

@@ -35,6 +35,7 @@ class StateSample(NamedTuple):
     depth_rate: float  # m/s
     pitch: float       # rad, positive nose up
     pitch_rate: float  # rad/s
+    speed: float | None = None  # m/s, forward speed when the state carries it
 
 
 class SetpointSample(NamedTuple):
@@ -76,14 +77,18 @@ class Autopilot:
         self.ctrl.reconfigure(config)
 
     # -- inputs ----------------------------------------------------------------------------
-    def on_state(self, stamp, depth, depth_rate, pitch, pitch_rate, arrival, age=None):
+    def on_state(self, stamp, depth, depth_rate, pitch, pitch_rate, arrival, age=None,
+                 speed=None):
         """Offer a state sample; returns '' when accepted, else the reason it was rejected.
-        ``age``: how old the stamp is on arrival (s), checked against ``state_max_age``."""
+        ``age``: how old the stamp is on arrival (s), checked against ``state_max_age``;
+        ``speed``: the measured forward speed (m/s) or None when the state has none."""
         s = self.settings
         reason = ''
         vals = (stamp, depth, depth_rate, pitch, pitch_rate)
         if not all(math.isfinite(v) for v in vals):
             reason = 'non-finite state'
+        elif speed is not None and not (math.isfinite(speed) and speed >= 0.0):
+            reason = f'forward speed {speed} m/s is not finite and >= 0'
         elif s.state_max_age > 0.0 and age is not None and age > s.state_max_age:
             reason = f'state {age:.3f} s old on arrival (more than {s.state_max_age} s)'
         elif not s.state_min_depth <= depth <= s.state_max_depth:
@@ -104,7 +109,7 @@ class Autopilot:
                 return f'depth frozen at {depth} m for more than {s.frozen_timeout} s'
         else:
             self._frozen_since = None
-        self._state = StateSample(*vals)
+        self._state = StateSample(*vals, speed)
         self._state_arrival = arrival
         return ''
 
@@ -175,14 +180,15 @@ class Autopilot:
                               self._sp[0] if self._sp else math.nan,
                               self._state[1] if self._state else math.nan)
         self._stale = False
-        _, depth, _, pitch, _ = self._state
+        _, depth, depth_rate, pitch, pitch_rate, speed = self._state
         z_ref, z_ref_rate, clamped = self._sp
         override = None
         fs = ''
         if depth > s.failsafe_max_depth:
             override = s.surfacing_pitch
             fs = f'depth {depth:.2f} m beyond the maximum operating depth {s.failsafe_max_depth}'
-        delta = self.ctrl.update(z_ref, depth, pitch, z_ref_rate, pitch_override=override)
+        delta = self.ctrl.update(z_ref, depth, pitch, z_ref_rate, pitch_override=override,
+                                 pitch_rate=pitch_rate, depth_rate=depth_rate, speed=speed)
         out = self.ctrl.last
         warn = (fs or clamped or out.delta_s_saturated or out.pitch_reference_saturated
                 or out.delta_s_rate_limited)

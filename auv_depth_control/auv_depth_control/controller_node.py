@@ -89,7 +89,8 @@ class DepthControllerNode(Node):
         age = None if self.lockstep else \
             self.get_clock().now().nanoseconds * 1e-9 - stamp
         reason = self.autopilot.on_state(stamp, msg.depth, msg.depth_rate, msg.pitch,
-                                         msg.pitch_rate, time.monotonic(), age)
+                                         msg.pitch_rate, time.monotonic(), age,
+                                         msg.speed if msg.has_speed else None)
         if reason:
             self.get_logger().warn(f'state rejected: {reason}', throttle_duration_sec=2.0)
             return

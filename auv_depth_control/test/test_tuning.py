@@ -16,6 +16,8 @@ import yaml
 from auv_depth_control import tuning
 from auv_depth_control.model import model_from_preset, PRESETS
 from auv_depth_control.parameters import controller as config
+from auv_depth_control.parameters.files import find_config
+from auv_depth_control.parameters.schema import load_yaml_params
 
 
 @pytest.fixture(scope='module')
@@ -100,10 +102,12 @@ def test_ziegler_nichols_formulas(table1):
                     [kp, 2.0 * r.inner_l, r.inner_l / 2.0, r.inner_l / 20.0], rtol=1e-12)
 
 
-def test_schema_defaults_are_the_table1_tuning(table1):
-    """The controller schema's default PID gains are zn_tune's table1 output to 4 digits."""
+def test_paper_gains_are_the_table1_tuning(table1):
+    """The paper configuration's PID gains (config/paper.yaml) are zn_tune's table1 output to
+    4 digits."""
     _, r = table1
-    p = {s.name: s.default for s in config.CONTROLLER_PARAMS}
+    p = load_yaml_params([find_config('paper.yaml')], 'depth_controller',
+                         config.CONTROLLER_PARAMS)
     for loop, g in (('inner_pid', r.inner), ('outer_pid', r.outer)):
         for attr in ('kp', 'ki', 'kd', 'derivative_filter'):
             assert p[f'{loop}.{attr}'] == pytest.approx(getattr(g, attr), rel=5e-4), attr

@@ -14,3 +14,7 @@ float64 depth_rate
 float64 pitch
 # Pitch rate q [rad/s]; positive for a nose-up rotation.
 float64 pitch_rate
+# Forward (surge) speed u through the water [m/s], body x; valid only when has_speed is true.
+# The controller schedules its speed-dependent terms on it (parameter speed_scheduling).
+bool has_speed
+float64 speed

@@ -83,6 +83,7 @@ class PlantSimNode(Node):
         msg.header.frame_id = 'base_link'
         msg.depth, msg.depth_rate = m.depth, m.depth_rate
         msg.pitch, msg.pitch_rate = m.pitch, m.pitch_rate
+        msg.has_speed, msg.speed = True, float(m.speed)
         self.state_pub.publish(msg)
 
     def _advance(self):

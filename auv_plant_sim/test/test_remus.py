@@ -250,15 +250,15 @@ def test_depth_keeping_trim_is_the_closed_loop_steady_state():
     """With 3 N of excess buoyancy at 1.5 m/s the project's dual-loop PID (integral action
     in both loops) settles at the depth-keeping trim computed by ``trim``: delta_s, theta, w.
 
-    (The default fuzzy_lead mode has no integral action: it holds 14 cm shallow and
+    (The paper's Z-N gains; its fuzzy_lead mode has no integral action: it holds 14 cm shallow and
     oscillates slowly instead; that is a controller finding, not a plant property.)"""
     from auv_depth_control.dual_loop import DualLoopController
-    from auv_depth_control.parameters.controller import default_controller_config
+    from auv_depth_control.parameters.controller import paper_controller_config
     model = RemusModel(speed=1.5, buoyancy_offset=3.0)
     (w_t, _, _, theta_t), d_t = trim(model, 1.5)
     dt = 0.02
     plant = RemusPlant(model, dt, x0=(0.0, 10.0, 0.0))
-    ctrl = DualLoopController(default_controller_config(mode='pid'), dt)
+    ctrl = DualLoopController(paper_controller_config(mode='pid'), dt)
     for _ in range(int(150.0 / dt)):
         m = plant.measure()
         plant.step(ctrl.update(10.0, m.depth, m.pitch, 0.0))

@@ -24,14 +24,17 @@ from auv_depth_control.parameters.controller import (
     controller_from_params,
     CONTROLLER_PARAMS,
 )
-from auv_depth_control.parameters.schema import defaults
+from auv_depth_control.parameters.files import find_config
+from auv_depth_control.parameters.schema import defaults, load_yaml_params
 from auv_plant_sim.simulator import DepthPlanePlant
 
 DT = 0.02
 
 
 def make(**over):
-    p = defaults(CONTROLLER_PARAMS)
+    # The paper's controller (config/paper.yaml) plus a rate limit: the safety mechanisms do
+    # not depend on the loop design, and the numbers below were worked out on it.
+    p = load_yaml_params([find_config('paper.yaml')], 'depth_controller', CONTROLLER_PARAMS)
     p.update({'delta_rate_limit': 0.5, 'watchdog.timeout': 0.5})
     p.update(over)
     cfg, settings_ = controller_from_params(p)

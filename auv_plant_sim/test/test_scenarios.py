@@ -18,6 +18,7 @@ from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.model import model_from_preset
 from auv_depth_control.parameters.controller import paper_controller_config
 from auv_plant_sim.studies.scenarios import (
+    EXTRA_SERIES,
     PAPER_SCENARIOS,
     ROBUSTNESS_CASES,
     run_scenario,
@@ -55,7 +56,7 @@ def test_every_paper_scenario_runs(runs, mode, name):
     s, m = runs(mode, name)
     sc = PAPER_SCENARIOS[name]
     n = int(round(sc.duration * RATE)) + 1
-    assert set(s) == set(SERIES)
+    assert set(s) == set(SERIES) | set(EXTRA_SERIES)
     for key in SERIES:
         assert s[key].shape == (n,) and np.all(np.isfinite(s[key])), key
     assert_allclose(s['t'], np.arange(n) / RATE, rtol=0, atol=1e-9)

@@ -158,7 +158,8 @@ def replay_bag(bag, params, namespace=None):
                     res.resent_states += 1
                     continue
                 t = _sec(stamp)
-                if ap.on_state(t, m.depth, m.depth_rate, m.pitch, m.pitch_rate, t):
+                speed = m.speed if getattr(m, 'has_speed', False) else None
+                if ap.on_state(t, m.depth, m.depth_rate, m.pitch, m.pitch_rate, t, None, speed):
                     res.rejected_states += 1
                     continue
                 step(pairing.offer_state(stamp))

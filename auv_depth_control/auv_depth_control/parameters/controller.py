@@ -12,15 +12,22 @@ from auv_depth_control.dual_loop import DualLoopConfig, MODES
 from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.fuzzy import MF_KINDS, PAPER_FUZZY
 from auv_depth_control.lead import LeadConfig
+from auv_depth_control.observer import ObserverConfig
 from auv_depth_control.parameters.schema import defaults, INF, ParamSpec
 from auv_depth_control.pid import ANTI_WINDUP, PidGains
+from auv_depth_control.reference import ReferenceConfig
 
 __all__ = ['CONTROLLER_PARAMS', 'NODE_PARAMS', 'NodeSettings', 'controller_from_params',
            'default_controller_config', 'paper_controller_config']
 
-# Ziegler-Nichols gains for the table1 preset (zn_tune --preset table1), rounded.
-_ZN_INNER = dict(kp=9.602, ki=10.52, kd=2.191, derivative_filter=0.02282)
-_ZN_OUTER = dict(kp=0.1908, ki=0.1327, kd=0.06861, derivative_filter=0.03595)
+# The vehicle configuration's loop gains (the defaults). Inner PID from
+# ``loop_design --design`` on table1 (rate_limit=0, max_hf_gain=60; worst case over the
+# robustness set: PM 50 deg, GM 23 dB, Ms 1.21 with the 0.1 s lag and the hold), rounded; outer
+# PD(+I) set below what that design returned and checked with ``loop_margins`` and the
+# acceptance runs. The paper's Ziegler-Nichols gains (zn_tune --preset table1) are in
+# config/paper.yaml.
+_INNER = dict(kp=2.58, ki=2.48, kd=2.86, derivative_filter=0.05)
+_OUTER = dict(kp=0.15, ki=0.01, kd=0.3, derivative_filter=0.0)
 
 
 def _pid_specs(loop, gains, what):
@@ -51,22 +58,22 @@ def _fuzzy_var_specs(var, unit):
 
 
 CONTROLLER_PARAMS = (
-    ParamSpec('mode', 'fuzzy_lead', 'outer loop: ' + ' | '.join(MODES), choices=MODES),
+    ParamSpec('mode', 'pid', 'outer loop: ' + ' | '.join(MODES), choices=MODES),
     ParamSpec('rate_hz', 50.0, 'control rate, Hz', 1.0, 1000.0, read_only=True),
-    ParamSpec('pitch_limit', 0.35, 'limit on the pitch reference, rad', 0.01, 1.5),
+    ParamSpec('pitch_limit', 0.25, 'limit on the pitch reference, rad', 0.01, 1.5),
     ParamSpec('delta_limit', 0.4, 'limit on |delta_s|, rad', 0.01, 1.5),
-    ParamSpec('delta_rate_limit', 0.0, 'limit on the delta_s rate, rad/s (0 = off)', 0.0, INF),
+    ParamSpec('delta_rate_limit', 0.5, 'limit on the delta_s rate, rad/s (0 = off)', 0.0, INF),
     ParamSpec('bumpless_time', 2.0, 'decay time of the bumpless-transfer offset, s', 0.01, INF),
-    ParamSpec('fuzzy.e_gain', 2.0, 'scaling of the depth error into the e universe, 1/m',
+    ParamSpec('fuzzy.e_gain', 4.52, 'scaling of the depth error into the e universe, 1/m',
               1e-6, INF),
-    ParamSpec('fuzzy.de_gain', 1.0, 'scaling of the error rate into the de universe, s/m',
+    ParamSpec('fuzzy.de_gain', 6.78, 'scaling of the error rate into the de universe, s/m',
               1e-6, INF),
-    ParamSpec('fuzzy.u_gain', 3.0, 'scaling of the fuzzy output, rad per unit', -INF, INF),
+    ParamSpec('fuzzy.u_gain', 1.33, 'scaling of the fuzzy output, rad per unit', -INF, INF),
     ParamSpec('fuzzy.de_filter', 0.0, 'filter time constant on the error rate, s', 0.0, INF),
     ParamSpec('fuzzy.default_output', 0.0, 'output when no rule fires', -INF, INF),
-    ParamSpec('fuzzy.integral_gain', 0.0, 'integral action on e in the fuzzy outer loop, '
+    ParamSpec('fuzzy.integral_gain', 0.01, 'integral action on e in the fuzzy outer loop, '
               'rad/(m s) (0 = off, as in the paper)', 0.0, INF),
-    ParamSpec('fuzzy.integral_limit', 0.2, 'limit of that integral term, rad', 0.0, INF),
+    ParamSpec('fuzzy.integral_limit', 0.1, 'limit of that integral term, rad', 0.0, INF),
     *_fuzzy_var_specs('e', 'e_gain * m'),
     *_fuzzy_var_specs('de', 'de_gain * m/s'),
     *_fuzzy_var_specs('u', 'unit of fuzzy output'),
@@ -74,11 +81,49 @@ CONTROLLER_PARAMS = (
               'rule table: one string per e set, the output labels for each de set'),
     ParamSpec('lead.gain', 1.0, 'lead gain K', -INF, INF),
     ParamSpec('lead.time_constant', 2.0, 'lead T, s', 1e-6, INF),
-    ParamSpec('lead.alpha', 0.1, 'lead alpha, 0 < alpha < 1', 1e-6, 0.999999),
-    *_pid_specs('outer_pid', _ZN_OUTER, 'depth PID (mode pid)'),
-    *_pid_specs('inner_pid', _ZN_INNER, 'pitch PID'),
-    ParamSpec('feedforward.enabled', False, 'add theta_ff = -z_ref_rate / U'),
-    ParamSpec('feedforward.speed', 3.0, 'U for the feed-forward, m/s', 1e-3, INF),
+    ParamSpec('lead.alpha', 0.4, 'lead alpha, 0 < alpha < 1', 1e-6, 0.999999),
+    ParamSpec('lead.max_hf_gain', 3.0, 'refuse a lead whose high-frequency gain |K| / alpha '
+              'exceeds this (0 = no bound)', 0.0, INF),
+    *_pid_specs('outer_pid', _OUTER, 'depth PID (mode pid)'),
+    *_pid_specs('inner_pid', _INNER, 'pitch PID'),
+    ParamSpec('feedforward.enabled', True, 'add theta_ff = -(z_ref_rate + T z_ref_accel) / U'),
+    ParamSpec('feedforward.speed', 3.0, 'U for the feed-forward (and the design speed of the '
+              'scheduled gains), m/s', 1e-3, INF),
+    ParamSpec('feedforward.lead_time', 0.5, 'T of the reference-acceleration term, s',
+              0.0, 100.0),
+    ParamSpec('heave_feedforward', True, "add the observer's heave estimate w / U to the pitch "
+              'feed-forward (needs observer.enabled)'),
+    ParamSpec('speed_scheduling', True, 'use the measured forward speed (state.speed) in the '
+              'feed-forward, observer and reference, and scale the outer loop by U_design / U'),
+    ParamSpec('min_speed', 0.5, 'floor of the measured speed used by the scheduling, m/s',
+              1e-3, 100.0),
+    ParamSpec('integral_band', 1.0, 'the outer loop integrates only while |e| < this, m '
+              '(0 = always)', 0.0, INF),
+    ParamSpec('reference.enabled', True, 'shape the depth target with the reference model '
+              '(rate and acceleration limits); off = follow the setpoint as given'),
+    ParamSpec('reference.bandwidth', 0.55, 'natural frequency of the critically damped '
+              'reference filter, rad/s', 1e-3, 100.0),
+    ParamSpec('reference.max_rate', 0.65, 'limit of the reference depth rate, m/s', 1e-3, 100.0),
+    ParamSpec('reference.max_accel', 0.25, 'limit of the reference acceleration, m/s^2',
+              1e-4, 100.0),
+    ParamSpec('reference.speed_margin', 0.87, 'rate limit <= margin U sin(pitch_limit) '
+              '(0 = max_rate only)', 0.0, 1.0),
+    ParamSpec('observer.enabled', True, 'estimate depth, depth rate and heave with the Kalman '
+              'filter and feed the loops its estimates (off = raw measurements)'),
+    ParamSpec('observer.depth_noise', 0.02, 'std of the depth measurement, m', 1e-6, 100.0),
+    ParamSpec('observer.pitch_noise', 0.001, 'std of the pitch measurement, rad', 0.0, 1.0),
+    ParamSpec('observer.pitch_rate_noise', 0.002, 'std of the pitch-rate measurement, rad/s',
+              0.0, 10.0),
+    ParamSpec('observer.depth_rate_noise', 0.02, 'std of a measured depth rate, m/s',
+              0.0, 10.0),
+    ParamSpec('observer.use_depth_rate', False, "fuse the state's depth_rate (when a "
+              'navigation system measures it)'),
+    ParamSpec('observer.depth_process_noise', 0.01, 'unmodelled depth motion, m/s/sqrt(Hz)',
+              0.0, 10.0),
+    ParamSpec('observer.heave_process_noise', 0.004, 'random walk of the heave disturbance, '
+              'm/s/sqrt(s)', 0.0, 10.0),
+    ParamSpec('observer.heave_initial_std', 0.1, 'std of the heave estimate after a reset, m/s',
+              0.0, 10.0),
     ParamSpec('watchdog.timeout', 0.5, 'state or setpoint older than this is stale, s',
               0.001, INF),
     ParamSpec('failsafe.delta_s', 0.0, 'command sent while data is stale, rad', -1.5, 1.5),
@@ -137,11 +182,16 @@ def _pid(p, loop):
                     tracking_time=p[f'{loop}.tracking_time'], name=loop)
 
 
+def _group(p, prefix):
+    return {k[len(prefix):]: v for k, v in p.items() if k.startswith(prefix)}
+
+
 _FIELD_PARAM = {'e_gain': 'fuzzy.e_gain', 'de_gain': 'fuzzy.de_gain', 'u_gain': 'fuzzy.u_gain',
                 'de_filter': 'fuzzy.de_filter', 'fuzzy_integral_gain': 'fuzzy.integral_gain',
                 'fuzzy_integral_limit': 'fuzzy.integral_limit',
                 'feedforward_speed': 'feedforward.speed', 'rules': 'fuzzy.rules',
-                'default_output': 'fuzzy.default_output'}
+                'default_output': 'fuzzy.default_output', 'lead_max_hf_gain': 'lead.max_hf_gain',
+                'feedforward_lead_time': 'feedforward.lead_time'}
 
 
 def controller_from_params(p):
@@ -161,7 +211,13 @@ def controller_from_params(p):
             feedforward=p['feedforward.enabled'], feedforward_speed=p['feedforward.speed'],
             pitch_limit=p['pitch_limit'], delta_limit=p['delta_limit'],
             delta_rate_limit=p['delta_rate_limit'], bumpless_time=p['bumpless_time'],
-            default_output=p['fuzzy.default_output'])
+            default_output=p['fuzzy.default_output'],
+            lead_max_hf_gain=p['lead.max_hf_gain'],
+            feedforward_lead_time=p['feedforward.lead_time'],
+            heave_feedforward=p['heave_feedforward'], speed_scheduling=p['speed_scheduling'],
+            min_speed=p['min_speed'], integral_band=p['integral_band'],
+            reference=ReferenceConfig(**_group(p, 'reference.')),
+            observer=ObserverConfig(**_group(p, 'observer.')))
     except ConfigError as e:
         name, _, reason = str(e).partition(':')
         if name in _FIELD_PARAM:
