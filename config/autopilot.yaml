@@ -10,7 +10,8 @@
   ros__parameters:
     # preset | coefficients | matrices
     model.source: preset
-    # plant preset: paper_eq6, paper_eq8_9, table1
+    # plant preset: paper_eq6, paper_eq8_9, table1, remus100 (remus100: the nonlinear REMUS 100
+    # depth plane, parameters remus.*; the others are linear)
     model.preset: table1
     # pitch moment of inertia, kg m^2
     model.Iyy: 3.45
@@ -70,6 +71,10 @@
     noise.depth_bias: 0.0
     # noise seed
     noise.seed: 0
+    # pitch sensor noise std, rad
+    noise.pitch_std: 0.0
+    # pitch-rate sensor noise std, rad/s
+    noise.pitch_rate_std: 0.0
     # step added to the measured depth, m
     disturbance.output_depth: 0.0
     # its start time, s
@@ -82,6 +87,27 @@
     disturbance.heave_rate: 0.0
     # its start time, s
     disturbance.heave_rate_start: 0.0
+    # linear presets: forward speed x this from disturbance.speed_scale_start on (a speed change
+    # during the run)
+    disturbance.speed_scale: 1.0
+    # its start time, s
+    disturbance.speed_scale_start: 0.0
+    # commanded forward speed, m/s
+    remus.speed: 1.5
+    # surge first-order time constant, s (0 = speed prescribed exactly)
+    remus.speed_time_constant: 5.0
+    # time of a step of the speed command, s (< 0 = none)
+    remus.speed_step_time: -1.0
+    # speed commanded after that step, m/s
+    remus.speed_step_value: 1.5
+    # stern-plane stall angle, rad (an engineering estimate, not from Prestero)
+    remus.fin.stall_angle: 0.349066
+    # lift drop beyond stall (0 = lift saturates)
+    remus.fin.post_stall_slope: 0.5
+    # B - W, N (positive: buoyant)
+    remus.trim.buoyancy_offset: 0.0
+    # constant pitch moment, N m (positive nose up)
+    remus.trim.pitch_moment: 0.0
 
 # ---- depth controller (auv_depth_control) ----
 /**/depth_controller:

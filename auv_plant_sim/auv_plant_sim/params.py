@@ -13,15 +13,20 @@ from auv_depth_control.model import (
     PRESETS,
 )
 from auv_depth_control.parameters.schema import INF, ParamSpec
+from auv_plant_sim.remus import RemusModel
 from auv_plant_sim.simulator import ActuatorConfig, DisturbanceConfig, NoiseConfig
 
-__all__ = ['PLANT_PARAMS', 'plant_from_params']
+__all__ = ['PLANT_PARAMS', 'PLANT_PRESETS', 'plant_from_params']
+
+# The linear presets of the paper and the nonlinear REMUS 100.
+PLANT_PRESETS = tuple(sorted(PRESETS)) + ('remus100',)
 
 PLANT_PARAMS = (
     ParamSpec('model.source', 'preset', 'preset | coefficients | matrices',
               choices=('preset', 'coefficients', 'matrices'), read_only=True),
-    ParamSpec('model.preset', 'table1', 'plant preset: ' + ', '.join(sorted(PRESETS)),
-              choices=tuple(sorted(PRESETS)), read_only=True),
+    ParamSpec('model.preset', 'table1', 'plant preset: ' + ', '.join(PLANT_PRESETS)
+              + ' (remus100: the nonlinear REMUS 100 depth plane, parameters remus.*; the '
+              'others are linear)', choices=PLANT_PRESETS, read_only=True),
     ParamSpec('model.Iyy', 3.45, 'pitch moment of inertia, kg m^2', 1e-6, INF, read_only=True),
     ParamSpec('model.M_qdot', -4.88, 'added inertia M_qdot, kg m^2', -INF, INF, read_only=True),
     ParamSpec('model.M_q', -6.87, 'pitch damping M_q, N m s', -INF, INF, read_only=True),
@@ -70,6 +75,9 @@ PLANT_PARAMS = (
     ParamSpec('noise.depth_std', 0.0, 'depth sensor noise std, m', 0.0, INF, read_only=True),
     ParamSpec('noise.depth_bias', 0.0, 'depth sensor bias, m', -INF, INF, read_only=True),
     ParamSpec('noise.seed', 0, 'noise seed', 0, 2 ** 31 - 1, read_only=True),
+    ParamSpec('noise.pitch_std', 0.0, 'pitch sensor noise std, rad', 0.0, INF, read_only=True),
+    ParamSpec('noise.pitch_rate_std', 0.0, 'pitch-rate sensor noise std, rad/s', 0.0, INF,
+              read_only=True),
     ParamSpec('disturbance.output_depth', 0.0, 'step added to the measured depth, m',
               -INF, INF, read_only=True),
     ParamSpec('disturbance.output_depth_start', 0.0, 'its start time, s', 0.0, INF,
@@ -82,13 +90,44 @@ PLANT_PARAMS = (
               -INF, INF, read_only=True),
     ParamSpec('disturbance.heave_rate_start', 0.0, 'its start time, s', 0.0, INF,
               read_only=True),
+    ParamSpec('disturbance.speed_scale', 1.0, 'linear presets: forward speed x this from '
+              'disturbance.speed_scale_start on (a speed change during the run)', 1e-3, 10.0,
+              read_only=True),
+    ParamSpec('disturbance.speed_scale_start', 0.0, 'its start time, s', 0.0, INF,
+              read_only=True),
+    # The nonlinear REMUS 100 (model.preset remus100); see auv_plant_sim/remus.py.
+    ParamSpec('remus.speed', 1.5, 'commanded forward speed, m/s', 0.0, 5.0, read_only=True),
+    ParamSpec('remus.speed_time_constant', 5.0, 'surge first-order time constant, s '
+              '(0 = speed prescribed exactly)', 0.0, 1000.0, read_only=True),
+    ParamSpec('remus.speed_step_time', -1.0, 'time of a step of the speed command, s '
+              '(< 0 = none)', -1.0, INF, read_only=True),
+    ParamSpec('remus.speed_step_value', 1.5, 'speed commanded after that step, m/s', 0.0, 5.0,
+              read_only=True),
+    ParamSpec('remus.fin.stall_angle', round(math.radians(20.0), 6), 'stern-plane stall angle, '
+              'rad (an engineering estimate, not from Prestero)', 0.0, math.pi / 2,
+              read_only=True),
+    ParamSpec('remus.fin.post_stall_slope', 0.5, 'lift drop beyond stall (0 = lift saturates)',
+              0.0, 10.0, read_only=True),
+    ParamSpec('remus.trim.buoyancy_offset', 0.0, 'B - W, N (positive: buoyant)', -100.0, 100.0,
+              read_only=True),
+    ParamSpec('remus.trim.pitch_moment', 0.0, 'constant pitch moment, N m (positive nose up)',
+              -50.0, 50.0, read_only=True),
 )
 
 
 def plant_from_params(p):
     """(model, actuator, disturbance, noise, x0) from a flat dict of PLANT_PARAMS values."""
     src = p['model.source']
-    if src == 'preset':
+    if src == 'preset' and p['model.preset'] == 'remus100':
+        model = RemusModel(speed=p['remus.speed'],
+                           speed_time_constant=p['remus.speed_time_constant'],
+                           step_time=p['remus.speed_step_time'],
+                           step_speed=p['remus.speed_step_value'],
+                           stall_angle=p['remus.fin.stall_angle'],
+                           post_stall_slope=p['remus.fin.post_stall_slope'],
+                           buoyancy_offset=p['remus.trim.buoyancy_offset'],
+                           pitch_trim_moment=p['remus.trim.pitch_moment'])
+    elif src == 'preset':
         model = model_from_preset(p['model.preset'])
     elif src == 'coefficients':
         model = model_from_coefficients(p['model.Iyy'], p['model.M_qdot'], p['model.M_q'],
@@ -98,13 +137,16 @@ def plant_from_params(p):
             model = model_from_matrices(p['model.A'], p['model.B'])
         except ConfigError as e:
             raise ConfigError(f'model.{e}') from None
-    model = model.scaled(p['model.scale.m_q'], p['model.scale.m_theta'],
-                         p['model.scale.m_delta_s'], p['model.scale.u'])
+    if not isinstance(model, RemusModel):
+        model = model.scaled(p['model.scale.m_q'], p['model.scale.m_theta'],
+                             p['model.scale.m_delta_s'], p['model.scale.u'])
     actuator = ActuatorConfig(p['actuator.limit'], p['actuator.rate_limit'],
                               p['actuator.time_constant'])
     disturbance = DisturbanceConfig(
         p['disturbance.output_depth'], p['disturbance.output_depth_start'],
         p['disturbance.pitch_moment'], p['disturbance.pitch_moment_start'],
-        p['disturbance.heave_rate'], p['disturbance.heave_rate_start'])
-    noise = NoiseConfig(p['noise.depth_std'], p['noise.depth_bias'], int(p['noise.seed']))
+        p['disturbance.heave_rate'], p['disturbance.heave_rate_start'],
+        p['disturbance.speed_scale'], p['disturbance.speed_scale_start'])
+    noise = NoiseConfig(p['noise.depth_std'], p['noise.depth_bias'], int(p['noise.seed']),
+                        p['noise.pitch_std'], p['noise.pitch_rate_std'])
     return model, actuator, disturbance, noise, (0.0, p['initial.depth'], p['initial.pitch'])

@@ -24,7 +24,7 @@ from auv_depth_control.parameters.ros import ParameterSet
 from auv_depth_control.runtime import CONTROL_QOS, run_node, sec_to_stamp, stamp_to_sec
 from auv_interfaces.msg import DepthPlaneState, SternPlaneCommand
 from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
-from auv_plant_sim.simulator import DepthPlanePlant
+from auv_plant_sim.remus import plant_for
 
 
 class PlantSimNode(Node):
@@ -37,7 +37,7 @@ class PlantSimNode(Node):
         rate = p['sim.publish_rate_hz'] if self.sim_mode else p['sim.rate_hz']
         self.substeps = max(1, int(round(rate / p['sim.publish_rate_hz'])))
         model, actuator, disturbance, noise, x0 = self.params.built
-        self.plant = DepthPlanePlant(model, self.period / self.substeps, actuator, disturbance,
+        self.plant = plant_for(model, self.period / self.substeps, actuator, disturbance,
                                      noise, x0)
         self.duration = p['sim.duration']
         self.lockstep_timeout = p['sim.lockstep_timeout']

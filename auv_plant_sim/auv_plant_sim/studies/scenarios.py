@@ -14,9 +14,9 @@ import numpy as np
 from auv_depth_control.dual_loop import DualLoopController
 from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.setpoint import SetpointConfig, SetpointGenerator
+from auv_plant_sim.remus import plant_for
 from auv_plant_sim.simulator import (
     ActuatorConfig,
-    DepthPlanePlant,
     DisturbanceConfig,
     NoiseConfig,
 )
@@ -93,7 +93,7 @@ def run_scenario(scenario, controller_config, model, control_rate=50.0, plant_ra
     sub = 1 if plant_rate is None else int(round(plant_rate / control_rate))
     if sub < 1 or abs(sub * control_rate - (plant_rate or control_rate)) > 1e-9:
         raise ConfigError('plant_rate: must be an integer multiple of control_rate')
-    plant = DepthPlanePlant(model, dt / sub, actuator=actuator, disturbance=scenario.disturbance,
+    plant = plant_for(model, dt / sub, actuator=actuator, disturbance=scenario.disturbance,
                             noise=noise, x0=(0.0, scenario.initial_depth, 0.0))
     ctrl = DualLoopController(controller_config, dt)
     sp = SetpointGenerator(scenario.setpoint)
