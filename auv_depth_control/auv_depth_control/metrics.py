@@ -1,11 +1,30 @@
-"""Response metrics on sampled signals (numpy arrays of equal length, t increasing)."""
+"""Response metrics on sampled signals (numpy arrays of equal length, t increasing).
+
+Conventions that the metrics share:
+- "Settled" (``settling``, ``step_metrics``, ``disturbance_metrics``): inside the band from some
+  sample until the end of the run, and for at least ``min_hold`` seconds before the end;
+  otherwise the time is NaN ("not settled"). A limit cycle whose last sample happens to fall
+  inside the band is therefore not settled.
+- Commands are sampled and held (zero-order hold): command k applies over [t_k, t_k+1), and
+  the first command is reached from ``delta0`` (the actuator's initial value) in one period,
+  so the first command's jump counts as actuator motion.
+"""
 
 import math
 
 import numpy as np
 
-__all__ = ['step_metrics', 'error_integrals', 'actuator_metrics', 'sinusoid_metrics',
+__all__ = ['DEFAULT_MIN_HOLD', 'DEFAULT_LIMIT_CYCLE_WINDOW', 'DEFAULT_DEPTH_P2P_MAX',
+           'step_metrics', 'settling', 'error_integrals', 'actuator_metrics',
+           'actuator_activity', 'limit_cycle_metrics', 'sinusoid_metrics',
            'disturbance_metrics']
+
+DEFAULT_MIN_HOLD = 5.0              # s inside the band, up to the end of the run, to be settled
+DEFAULT_LIMIT_CYCLE_WINDOW = 60.0   # s, the last part of the run the limit-cycle check looks at
+DEFAULT_DEPTH_P2P_MAX = 0.03        # m, depth peak-to-peak above which the run is not steady
+SATURATION_TOL = 1e-9               # rad: |delta| within this of the limit counts as saturated
+_TIME_EPS = 1e-9                    # s: durations this close count as equal (k * dt rounding)
+_AMPLITUDE_EPS = 1e-9               # a fitted amplitude below this share of max |ref| is none
 
 
 def _trapz(y, t):
@@ -22,32 +41,52 @@ def error_integrals(t, e, t0=None):
             'itae': _trapz((tt - t0) * np.abs(ee), tt)}
 
 
-def step_metrics(t, y, y0, y_final, t_step=0.0, band=0.02):
-    """Rise time (10-90 %), settling time (band of the step size), overshoot (% of the step),
-    steady-state error (mean of the last 5 % of the run), from a step y0 -> y_final at t_step.
-    Times are measured from t_step; NaN where the response never gets there."""
+def _in_band_to_end(tt, outside, min_hold):
+    """(time, hold) for times tt measured from the origin and the outside-band mask: time is
+    the first sample after the last one outside (0.0 if none is outside), hold how long the
+    signal then stays inside until the end; time is NaN unless hold >= min_hold."""
+    if outside[-1]:
+        return math.nan, 0.0
+    last = np.nonzero(outside)[0]
+    time = 0.0 if len(last) == 0 else float(tt[last[-1] + 1])
+    hold = float(tt[-1]) - time
+    return (time if hold >= min_hold - _TIME_EPS else math.nan), hold
+
+
+def settling(t, y, y0, y_final, t_step=0.0, band=0.02, min_hold=DEFAULT_MIN_HOLD):
+    """Settling of a step y0 -> y_final at t_step: 'settling_time' (s from t_step) is the first
+    sample from which |y - y_final| <= band |y_final - y0| holds until the end of the run, NaN
+    unless it then holds for at least ``min_hold`` s; 'settled' says whether it is finite;
+    'hold_time' is how long the response stays in the band at the end (0 if the last sample is
+    outside)."""
     t, y = np.asarray(t, float), np.asarray(y, float)
-    m = t >= t_step
-    t, y = t[m] - t_step, y[m]
     size = y_final - y0
     if size == 0.0:
         raise ValueError('step_metrics: zero step size')
-    frac = (y - y0) / size          # 0 -> 1 whatever the direction of the step
-    i10 = np.argmax(frac >= 0.1) if np.any(frac >= 0.1) else None
-    i90 = np.argmax(frac >= 0.9) if np.any(frac >= 0.9) else None
+    m = t >= t_step
+    frac = (y[m] - y0) / size
+    time, hold = _in_band_to_end(t[m] - t_step, np.abs(frac - 1.0) > band, min_hold)
+    return {'settling_time': time, 'settled': not math.isnan(time), 'hold_time': hold}
+
+
+def step_metrics(t, y, y0, y_final, t_step=0.0, band=0.02, min_hold=DEFAULT_MIN_HOLD):
+    """Rise time (10-90 %), settling time (band of the step size, see ``settling``: NaN when not
+    settled), overshoot (% of the step), steady-state error (mean of the last 5 % of the run),
+    from a step y0 -> y_final at t_step. Times are measured from t_step; NaN where the response
+    never gets there."""
+    s = settling(t, y, y0, y_final, t_step, band, min_hold)
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    m = t >= t_step
+    t, y = t[m] - t_step, y[m]
+    frac = (y - y0) / (y_final - y0)          # 0 -> 1 whatever the direction of the step
     rise = math.nan
-    if i10 is not None and i90 is not None:
+    if np.any(frac >= 0.9):
+        i10, i90 = np.argmax(frac >= 0.1), np.argmax(frac >= 0.9)
         rise = float(_cross(t, frac, i90, 0.9) - _cross(t, frac, i10, 0.1))
-    outside = np.abs(frac - 1.0) > band
-    if not outside[-1]:
-        last = np.nonzero(outside)[0]
-        settle = 0.0 if len(last) == 0 else float(t[min(last[-1] + 1, len(t) - 1)])
-    else:
-        settle = math.nan
     overshoot = max(0.0, float(np.max(frac) - 1.0) * 100.0)
     tail = max(1, len(y) // 20)
     sse = float(y_final - np.mean(y[-tail:]))
-    return {'rise_time': rise, 'settling_time': settle, 'overshoot_pct': overshoot,
+    return {'rise_time': rise, 'settling_time': s['settling_time'], 'overshoot_pct': overshoot,
             'steady_state_error': sse}
 
 
@@ -59,11 +98,65 @@ def _cross(t, f, i, level):
     return t[i - 1] + (level - f0) / (f1 - f0) * (t[i] - t[i - 1])
 
 
-def actuator_metrics(t, delta):
+def _command_steps(t, delta, delta0):
+    """The jumps into each command (the first from delta0; none when delta0 is None), the
+    period each jump takes (the first one the first period) and the time each command is held
+    (the last one the last period)."""
     t, delta = np.asarray(t, float), np.asarray(delta, float)
-    rate = np.diff(delta) / np.diff(t) if len(t) > 1 else np.zeros(1)
+    if len(t) < 2:
+        raise ValueError('actuator metrics: need at least two samples')
+    h = np.diff(t)
+    jumps = np.diff(delta, prepend=delta[0] if delta0 is None else delta0)
+    return delta, jumps, np.concatenate(([h[0]], h)), np.concatenate((h, [h[-1]]))
+
+
+def actuator_metrics(t, delta, delta0=0.0):
+    """Peak |delta_s| and peak |rate| of the commands, the first command's jump from delta0
+    (the actuator's initial value) over one period included (left out when delta0 is None)."""
+    delta, jumps, h_in, _ = _command_steps(t, delta, delta0)
     return {'max_abs_delta_s': float(np.max(np.abs(delta))),
-            'max_abs_delta_s_rate': float(np.max(np.abs(rate)))}
+            'max_abs_delta_s_rate': float(np.max(np.abs(jumps) / h_in))}
+
+
+def actuator_activity(t, delta, delta_limit=None, delta0=0.0):
+    """How hard the actuator works, the first command's jump from delta0 included:
+    'delta_s_rate_rms' (rad/s, time-weighted RMS of the command rate), 'delta_s_tv_per_s'
+    (total variation per second, rad/s), 'max_abs_delta_s_rate' (rad/s) and
+    'saturated_fraction' (share of the time |delta_s| is at ``delta_limit``, within
+    SATURATION_TOL; NaN without a limit). The time base is the run plus the first period."""
+    delta, jumps, h_in, h_hold = _command_steps(t, delta, delta0)
+    rate = jumps / h_in
+    span = float(np.sum(h_in))
+    if delta_limit is None:
+        saturated = math.nan
+    else:
+        at_limit = np.abs(delta) >= delta_limit - SATURATION_TOL
+        saturated = float(np.sum(h_hold[at_limit]) / np.sum(h_hold))
+    return {'delta_s_rate_rms': math.sqrt(float(np.sum(rate * rate * h_in)) / span),
+            'delta_s_tv_per_s': float(np.sum(np.abs(jumps))) / span,
+            'max_abs_delta_s_rate': float(np.max(np.abs(rate))),
+            'saturated_fraction': saturated}
+
+
+def limit_cycle_metrics(t, depth, delta_s, window=DEFAULT_LIMIT_CYCLE_WINDOW,
+                        depth_p2p_max=DEFAULT_DEPTH_P2P_MAX, delta_s_p2p_max=None,
+                        depth_true=None):
+    """Peak-to-peak of depth ('depth_p2p', of ``depth_true`` when given) and of delta_s
+    ('delta_s_p2p') over the last ``window`` s of the run, and the verdict 'limit_cycle': True
+    when depth_p2p > depth_p2p_max, or delta_s_p2p > delta_s_p2p_max when that is given. It
+    flags any motion above the thresholds in the window, an oscillation or a drift: a run must
+    be long enough for its transient to be over. Raises ValueError on a run shorter than the
+    window."""
+    t, delta_s = np.asarray(t, float), np.asarray(delta_s, float)
+    z = np.asarray(depth if depth_true is None else depth_true, float)
+    if t[-1] - t[0] < window - _TIME_EPS:
+        raise ValueError(f'limit_cycle_metrics: run of {t[-1] - t[0]} s is shorter than '
+                         f'the window of {window} s')
+    m = t >= t[-1] - window - _TIME_EPS
+    depth_p2p, delta_p2p = float(np.ptp(z[m])), float(np.ptp(delta_s[m]))
+    cycle = depth_p2p > depth_p2p_max or (delta_s_p2p_max is not None
+                                          and delta_p2p > delta_s_p2p_max)
+    return {'depth_p2p': depth_p2p, 'delta_s_p2p': delta_p2p, 'limit_cycle': bool(cycle)}
 
 
 def _fundamental(t, y, w):
@@ -74,8 +167,9 @@ def _fundamental(t, y, w):
 
 def sinusoid_metrics(t, ref, y, period, t_start=None):
     """RMS tracking error, and the response's fundamental against the reference's: amplitude
-    ratio and phase lag (rad and s; positive when the response lags), from t_start (default one
-    period, to skip the transient)."""
+    ratio (NaN when the reference has no fundamental) and phase lag (rad in [-pi, pi) and s;
+    positive when the response lags), from t_start (default one period after the first sample,
+    to skip the transient)."""
     t, ref, y = (np.asarray(v, float) for v in (t, ref, y))
     t_start = t[0] + period if t_start is None else t_start
     m = t >= t_start
@@ -84,20 +178,18 @@ def sinusoid_metrics(t, ref, y, period, t_start=None):
     ar, pr, _ = _fundamental(t, ref, w)
     ay, py, _ = _fundamental(t, y, w)
     lag = (pr - py + math.pi) % (2.0 * math.pi) - math.pi
+    has_fundamental = ar > _AMPLITUDE_EPS * np.max(np.abs(ref))
     return {'rms_error': float(np.sqrt(np.mean((ref - y) ** 2))),
-            'amplitude_ratio': ay / ar if ar > 0 else math.nan,
+            'amplitude_ratio': ay / ar if has_fundamental else math.nan,
             'phase_lag_rad': lag, 'phase_lag_s': lag / w}
 
 
-def disturbance_metrics(t, ref, y, t_dist, band):
-    """Peak |ref - y| after t_dist and the recovery time: from t_dist until |ref - y| stays
-    within ``band`` (NaN if it never does)."""
+def disturbance_metrics(t, ref, y, t_dist, band, min_hold=DEFAULT_MIN_HOLD):
+    """Peak |ref - y| from t_dist on, and the recovery time: from t_dist to the first sample
+    from which |ref - y| <= band holds until the end of the run, for at least ``min_hold`` s
+    (NaN otherwise; 0.0 when the error never leaves the band)."""
     t, ref, y = (np.asarray(v, float) for v in (t, ref, y))
     m = t >= t_dist
     t, e = t[m], np.abs(ref[m] - y[m])
-    out = np.nonzero(e > band)[0]
-    if len(out) and out[-1] == len(e) - 1:
-        rec = math.nan
-    else:
-        rec = 0.0 if len(out) == 0 else float(t[out[-1] + 1] - t_dist)
+    rec, _ = _in_band_to_end(t - t_dist, e > band, min_hold)
     return {'disturbance_peak': float(np.max(e)), 'recovery_time': rec}
