@@ -79,10 +79,8 @@ def step_metrics(t, y, y0, y_final, t_step=0.0, band=0.02, min_hold=DEFAULT_MIN_
     m = t >= t_step
     t, y = t[m] - t_step, y[m]
     frac = (y - y0) / (y_final - y0)          # 0 -> 1 whatever the direction of the step
-    rise = math.nan
-    if np.any(frac >= 0.9):
-        i10, i90 = np.argmax(frac >= 0.1), np.argmax(frac >= 0.9)
-        rise = float(_cross(t, frac, i90, 0.9) - _cross(t, frac, i10, 0.1))
+    t90 = _cross(t, frac, 0.9)
+    rise = math.nan if t90 is None else float(t90 - _cross(t, frac, 0.1))
     overshoot = max(0.0, float(np.max(frac) - 1.0) * 100.0)
     tail = max(1, len(y) // 20)
     sse = float(y_final - np.mean(y[-tail:]))
@@ -90,8 +88,13 @@ def step_metrics(t, y, y0, y_final, t_step=0.0, band=0.02, min_hold=DEFAULT_MIN_
             'steady_state_error': sse}
 
 
-def _cross(t, f, i, level):
-    """Linear interpolation of the time where f first reaches level at index i."""
+def _cross(t, f, level):
+    """The time where f first reaches level, interpolated linearly between the samples around
+    it (the first sample's time if f starts there); None if f never does."""
+    reached = f >= level
+    if not np.any(reached):
+        return None
+    i = int(np.argmax(reached))
     if i == 0:
         return t[0]
     f0, f1 = f[i - 1], f[i]

@@ -125,6 +125,15 @@ def test_rise_from_a_response_already_past_ten_percent():
     assert m['rise_time'] == pytest.approx(4.0, abs=1e-12)
 
 
+def test_response_that_stops_at_ninety_percent_has_a_rise_time():
+    """y = min(t / 10, 0.9): 10 % at t = 1 s, 90 % at 9 s, both on samples (t / 10 rounds to
+    fl(0.1) and fl(0.9)), and then no higher: rise 8 s, reaching the level counts."""
+    t = np.arange(0.0, 20.0 + Q / 2, Q)
+    m = step_metrics(t, np.minimum(t / 10.0, 0.9), 0.0, 1.0)
+    assert m['rise_time'] == pytest.approx(8.0, abs=1e-12)
+    assert math.isnan(m['settling_time'])
+
+
 def test_rise_time_interpolates_between_samples():
     """A ramp y = t / 8 sampled every 0.25 s reaches 10 % at 0.8 s and 90 % at 7.2 s, both
     between samples: rise = 6.4 s, exact for a linear signal."""
@@ -210,6 +219,23 @@ def test_never_outside_settles_at_zero():
     s = settling(t, y, 0.0, 1.0, t_step=3.0)
     assert s == {'settling_time': 0.0, 'settled': True, 'hold_time': 17.0}
     assert settling(t, y, 0.0, 1.0, t_step=2.0)['settling_time'] == 1.0
+    # The sample at t_step belongs to the response: here it is the only one outside the band.
+    y = np.where(t <= 3.0, 0.0, 1.0)
+    assert settling(t, y, 0.0, 1.0, t_step=3.0)['settling_time'] == Q
+
+
+def test_lists_are_accepted():
+    """Every metric takes plain sequences as well as arrays, with the same result."""
+    t = np.arange(0.0, 70.0 + Q / 2, Q)
+    y = 1.0 - np.exp(-t / TAU)
+    d = 0.4 * np.exp(-t / TAU)
+    for f, args in ((step_metrics, (t, y, 0.0, 1.0)), (settling, (t, y, 0.0, 1.0)),
+                    (error_integrals, (t, y)), (actuator_metrics, (t, d)),
+                    (actuator_activity, (t, d, 0.4)), (limit_cycle_metrics, (t, y, d)),
+                    (sinusoid_metrics, (t, np.sin(t), y, 2.0 * math.pi)),
+                    (disturbance_metrics, (t, np.ones_like(t), y, 1.0, 0.1))):
+        lists = [a.tolist() if isinstance(a, np.ndarray) else a for a in args]
+        assert f(*lists) == f(*args), f.__name__
 
 
 # --- integrals -------------------------------------------------------------------------------
@@ -391,25 +417,32 @@ def test_actuator_metrics_count_the_first_jump():
 
 
 def test_actuator_activity_on_a_hand_computed_sequence():
-    """t = 0, 1, 3; delta = 0.4, 0, 0 from 0: jumps 0.4, -0.4, 0 over periods 1, 1, 2 (the
-    first one the first period), rates 0.4, -0.4, 0 rad/s over 4 s: RMS sqrt(0.32 / 4), total
-    variation 0.8 / 4; holds 1, 2, 2 s (the last one the last period): saturated 1/5."""
-    t = np.array([0.0, 1.0, 3.0])
-    m = actuator_activity(t, np.array([0.4, 0.0, 0.0]), delta_limit=0.4)
+    """t = 0, 1, 3, 4; delta = 0.4, 0, -0.4, -0.4 from 0: jumps 0.4, -0.4, -0.4, 0 over
+    periods 1, 1, 2, 1 (the first one the first period), rates 0.4, -0.4, -0.2, 0 rad/s over
+    5 s: RMS sqrt(0.4 / 5), total variation 1.2 / 5, peak 0.4; holds 1, 2, 1, 1 s (the last one
+    the last period): saturated 3/5."""
+    t = np.array([0.0, 1.0, 3.0, 4.0])
+    d = np.array([0.4, 0.0, -0.4, -0.4])
+    m = actuator_activity(t, d, delta_limit=0.4)
     assert set(m) == {'delta_s_rate_rms', 'delta_s_tv_per_s', 'max_abs_delta_s_rate',
                       'saturated_fraction'}
     assert m['delta_s_rate_rms'] == pytest.approx(math.sqrt(0.08), rel=1e-12)
-    assert m['delta_s_tv_per_s'] == pytest.approx(0.2, rel=1e-12)
+    assert m['delta_s_tv_per_s'] == pytest.approx(0.24, rel=1e-12)
     assert m['max_abs_delta_s_rate'] == pytest.approx(0.4, rel=1e-12)
-    assert m['saturated_fraction'] == pytest.approx(0.2, rel=1e-12)
-    # Started at 0.4, the first jump is 0: RMS sqrt(0.16 / 4), variation 0.4 / 4.
-    m = actuator_activity(t, np.array([0.4, 0.0, 0.0]), delta_limit=0.4, delta0=0.4)
-    assert m['delta_s_rate_rms'] == pytest.approx(0.2, rel=1e-12)
-    assert m['delta_s_tv_per_s'] == pytest.approx(0.1, rel=1e-12)
-    m = actuator_activity(t, np.array([0.4, 0.0, 0.0]), delta0=None)
-    assert m['delta_s_tv_per_s'] == pytest.approx(0.1, rel=1e-12)
+    assert m['saturated_fraction'] == pytest.approx(0.6, rel=1e-12)
+    assert actuator_metrics(t, d)['max_abs_delta_s_rate'] == pytest.approx(0.4, rel=1e-12)
+    # Started at 0.4, the first jump is 0: RMS sqrt(0.24 / 5), variation 0.8 / 5.
+    m = actuator_activity(t, d, delta_limit=0.4, delta0=0.4)
+    assert m['delta_s_rate_rms'] == pytest.approx(math.sqrt(0.048), rel=1e-12)
+    assert m['delta_s_tv_per_s'] == pytest.approx(0.16, rel=1e-12)
+    m = actuator_activity(t, d, delta0=None)
+    assert m['delta_s_tv_per_s'] == pytest.approx(0.16, rel=1e-12)
+    # Two samples are enough, one is not.
+    m = actuator_activity(t[:2], d[:2], delta_limit=0.4)
+    assert (m['delta_s_tv_per_s'], m['saturated_fraction']) == (0.4, 0.5)
+    assert actuator_metrics(t[:2], d[:2])['max_abs_delta_s_rate'] == 0.4
     with pytest.raises(ValueError, match='two samples'):
-        actuator_activity(t[:1], np.array([0.4]))
+        actuator_activity(t[:1], d[:1])
 
 
 def test_actuator_activity_of_a_bang_bang_limit_cycle():
@@ -533,3 +566,5 @@ def test_limit_cycle_needs_a_run_as_long_as_the_window():
     t = np.arange(5.0, 65.0 + Q / 2, Q)
     z = np.where(t == 5.0, 1.0, 0.0)
     assert limit_cycle_metrics(t, z, np.zeros_like(t))['depth_p2p'] == 1.0
+    with pytest.raises(ValueError, match='shorter than the window'):
+        limit_cycle_metrics(t[1:], z[1:], np.zeros_like(t[1:]))
