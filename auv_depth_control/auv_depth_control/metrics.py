@@ -121,13 +121,18 @@ def actuator_metrics(t, delta, delta0=0.0):
             'max_abs_delta_s_rate': float(np.max(np.abs(jumps) / h_in))}
 
 
-def actuator_activity(t, delta, delta_limit=None, delta0=0.0):
+def actuator_activity(t, delta, delta_limit=None, delta0=0.0, window=None):
     """How hard the actuator works, the first command's jump from delta0 included:
     'delta_s_rate_rms' (rad/s, time-weighted RMS of the command rate), 'delta_s_tv_per_s'
     (total variation per second, rad/s), 'max_abs_delta_s_rate' (rad/s) and
     'saturated_fraction' (share of the time |delta_s| is at ``delta_limit``, within
-    SATURATION_TOL; NaN without a limit). The time base is the run plus the first period."""
+    SATURATION_TOL; NaN without a limit). The time base is the run plus the first period;
+    with ``window`` (s), only the commands from t_end - window on (and the jumps into them)
+    count. Raises ValueError on a run shorter than the window."""
     delta, jumps, h_in, h_hold = _command_steps(t, delta, delta0)
+    if window is not None:
+        m = _last_window(t, window, 'actuator_activity')
+        delta, jumps, h_in, h_hold = delta[m], jumps[m], h_in[m], h_hold[m]
     rate = jumps / h_in
     span = float(np.sum(h_in))
     if delta_limit is None:
@@ -141,6 +146,15 @@ def actuator_activity(t, delta, delta_limit=None, delta0=0.0):
             'saturated_fraction': saturated}
 
 
+def _last_window(t, window, who):
+    """The mask of the samples in the last ``window`` s of the run (t_end - window included)."""
+    t = np.asarray(t, float)
+    if t[-1] - t[0] < window - _TIME_EPS:
+        raise ValueError(f'{who}: run of {t[-1] - t[0]} s is shorter than the window of '
+                         f'{window} s')
+    return t >= t[-1] - window - _TIME_EPS
+
+
 def limit_cycle_metrics(t, depth, delta_s, window=DEFAULT_LIMIT_CYCLE_WINDOW,
                         depth_p2p_max=DEFAULT_DEPTH_P2P_MAX, delta_s_p2p_max=None,
                         depth_true=None):
@@ -150,12 +164,9 @@ def limit_cycle_metrics(t, depth, delta_s, window=DEFAULT_LIMIT_CYCLE_WINDOW,
     flags any motion above the thresholds in the window, an oscillation or a drift: a run must
     be long enough for its transient to be over. Raises ValueError on a run shorter than the
     window."""
-    t, delta_s = np.asarray(t, float), np.asarray(delta_s, float)
+    delta_s = np.asarray(delta_s, float)
     z = np.asarray(depth if depth_true is None else depth_true, float)
-    if t[-1] - t[0] < window - _TIME_EPS:
-        raise ValueError(f'limit_cycle_metrics: run of {t[-1] - t[0]} s is shorter than '
-                         f'the window of {window} s')
-    m = t >= t[-1] - window - _TIME_EPS
+    m = _last_window(t, window, 'limit_cycle_metrics')
     depth_p2p, delta_p2p = float(np.ptp(z[m])), float(np.ptp(delta_s[m]))
     cycle = depth_p2p > depth_p2p_max or (delta_s_p2p_max is not None
                                           and delta_p2p > delta_s_p2p_max)

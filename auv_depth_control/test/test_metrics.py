@@ -437,6 +437,20 @@ def test_actuator_activity_on_a_hand_computed_sequence():
     assert m['delta_s_tv_per_s'] == pytest.approx(0.16, rel=1e-12)
     m = actuator_activity(t, d, delta0=None)
     assert m['delta_s_tv_per_s'] == pytest.approx(0.16, rel=1e-12)
+    # Over the last 1 s: the commands at 3 and 4 s, jumps -0.4 and 0 over 2 s and 1 s, both
+    # at the limit; over the last 3 s (from 1 s, included): rates -0.4, -0.2, 0 over 1, 2, 1 s.
+    m = actuator_activity(t, d, delta_limit=0.4, window=1.0)
+    assert m['delta_s_rate_rms'] == pytest.approx(math.sqrt(0.08 / 3.0), rel=1e-12)
+    assert m['delta_s_tv_per_s'] == pytest.approx(0.4 / 3.0, rel=1e-12)
+    assert m['max_abs_delta_s_rate'] == pytest.approx(0.2, rel=1e-12)
+    assert m['saturated_fraction'] == 1.0
+    m = actuator_activity(t, d, delta_limit=0.4, window=3.0)
+    assert m['delta_s_rate_rms'] == pytest.approx(math.sqrt(0.06), rel=1e-12)
+    assert m['delta_s_tv_per_s'] == pytest.approx(0.2, rel=1e-12)
+    assert m['saturated_fraction'] == pytest.approx(0.5, rel=1e-12)
+    assert actuator_activity(t, d, window=4.0) == actuator_activity(t, d)
+    with pytest.raises(ValueError, match='shorter than the window'):
+        actuator_activity(t, d, window=4.5)
     # Two samples are enough, one is not.
     m = actuator_activity(t[:2], d[:2], delta_limit=0.4)
     assert (m['delta_s_tv_per_s'], m['saturated_fraction']) == (0.4, 0.5)
