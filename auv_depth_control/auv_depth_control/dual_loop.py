@@ -45,7 +45,7 @@ from dataclasses import dataclass, field, replace
 import math
 
 from auv_depth_control.exceptions import ConfigError
-from auv_depth_control.fuzzy import controller_from_dict, PAPER_FUZZY
+from auv_depth_control.fuzzy import controller_from_dict, MamdaniController, PAPER_FUZZY
 from auv_depth_control.lead import LeadCompensator, LeadConfig
 from auv_depth_control.observer import DepthObserver, ObserverConfig
 from auv_depth_control.pid import Pid, PidGains
@@ -122,10 +122,10 @@ class DualLoopConfig:
                            controller_from_dict(self.fuzzy, self.default_output))
 
     @property
-    def fuzzy_engine(self):
-        return self._fuzzy_engine
+    def fuzzy_engine(self) -> MamdaniController:
+        return self._fuzzy_engine  # type: ignore[attr-defined]  # set in __post_init__
 
-    def with_changes(self, **changes):
+    def with_changes(self, **changes) -> 'DualLoopConfig':
         return replace(self, **changes)
 
 
@@ -190,11 +190,11 @@ class DualLoopController:
             self._reference = ReferenceModel(c.reference, c.pitch_limit)
         self._vehicle = c.observer.enabled or c.reference.enabled or c.speed_scheduling
 
-    def reset(self):
+    def reset(self) -> None:
         self._inner.reset()
         self._outer.reset()
         self._lead.reset()
-        self._e_prev = None
+        self._e_prev: float | None = None
         self._de = 0.0
         self._integral = 0.0
         self._offset = 0.0
@@ -207,14 +207,14 @@ class DualLoopController:
         self.last = LoopOutput()
 
     @property
-    def mode(self):
+    def mode(self) -> str:
         return self.config.mode
 
-    def set_mode(self, mode):
+    def set_mode(self, mode: str) -> None:
         """Switch the outer loop without a bump in the pitch reference."""
         self.reconfigure(replace(self.config, mode=mode))
 
-    def reconfigure(self, config: DualLoopConfig):
+    def reconfigure(self, config: DualLoopConfig) -> None:
         """Adopt a new (already validated) configuration without a bump."""
         old_mode = self.config.mode
         self._apply(config)
@@ -225,14 +225,15 @@ class DualLoopController:
         if self._started:
             self._arm = True
 
-    def hold(self, delta_s):
+    def hold(self, delta_s: float) -> None:
         """Reset the loops while an external command ``delta_s`` is applied (failsafe); control
         resumes from it, within the rate limit, with no stale integral or derivative state."""
         self.reset()
         self.last = LoopOutput(delta_s=delta_s, delta_s_unlimited=delta_s)
 
-    def update(self, z_ref, z, theta, z_ref_rate=0.0, pitch_override=None, pitch_rate=None,
-               speed=None, depth_rate=None):
+    def update(self, z_ref: float, z: float, theta: float, z_ref_rate: float = 0.0,
+               pitch_override: float | None = None, pitch_rate: float | None = None,
+               speed: float | None = None, depth_rate: float | None = None) -> float:
         """One control step: returns delta_s (rad); details in ``self.last``.
 
         ``pitch_override`` replaces the outer loop's pitch reference (depth-envelope failsafe).

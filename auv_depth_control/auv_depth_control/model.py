@@ -63,12 +63,13 @@ class PlantModel:
             if not (math.isfinite(s) and s > 0.0):
                 raise ConfigError(f'scale[{i}]: must be finite and > 0, got {s}')
 
-    def scaled(self, m_q=1.0, m_theta=1.0, m_delta_s=1.0, u=1.0):
+    def scaled(self, m_q: float = 1.0, m_theta: float = 1.0, m_delta_s: float = 1.0,
+               u: float = 1.0) -> 'PlantModel':
         """Return a copy with coefficient scale factors (for robustness studies)."""
         return replace(self, scale=(m_q, m_theta, m_delta_s, u))
 
     @property
-    def coefficients(self):
+    def coefficients(self) -> tuple[float, float, float, float]:
         """Effective (a_q, a_theta, b_delta, a_z) after scale factors."""
         s = self.scale
         return (self.a_q * s[0], self.a_theta * s[1], self.b_delta * s[2], self.a_z * s[3])
@@ -153,7 +154,7 @@ PRESETS = {
 DEFAULT_PRESET = 'table1'
 
 
-def model_from_preset(name):
+def model_from_preset(name: str) -> PlantModel:
     try:
         return PRESETS[name]
     except KeyError:

@@ -23,6 +23,7 @@ sets how fast a new disturbance is picked up.
 
 from dataclasses import dataclass
 import math
+from typing import Any, cast
 
 from auv_depth_control.exceptions import ConfigError
 
@@ -68,28 +69,31 @@ class DepthObserver:
         self.config = config
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the state: the next update initializes from its measurements."""
-        self._x = None
-        self._p = None
+        # Any: None until the first update, then floats (kept plain for speed).
+        self._x: Any = None
+        self._p: Any = None
         self._q_prev = 0.0
-        self._u = None
+        self._u: Any = None
 
     @property
-    def started(self):
+    def started(self) -> bool:
         return self._x is not None
 
     @property
     def covariance(self):
         return None if self._p is None else [row[:] for row in self._p]
 
-    def estimate(self):
-        if self._x is None:
+    def estimate(self) -> ObserverEstimate | None:
+        """The current estimate, or None before the first update."""
+        if self._x is None or self._u is None:
             return None
         z, th, w = self._x
         return ObserverEstimate(z, -self._u * th + w, th, w)
 
-    def update(self, dt, depth, pitch, pitch_rate, speed, depth_rate=None):
+    def update(self, dt: float, depth: float, pitch: float, pitch_rate: float, speed: float,
+               depth_rate: float | None = None) -> ObserverEstimate:
         """Predict over dt with the previous pitch rate, then fuse this step's measurements.
         Returns the ObserverEstimate. Non-finite input raises ValueError, state unchanged."""
         vals = (dt, depth, pitch, pitch_rate, speed) + (() if depth_rate is None
@@ -110,7 +114,7 @@ class DepthObserver:
             self._u = u
             if depth_rate is not None and c.use_depth_rate:
                 self._fuse((0.0, -u, 1.0), depth_rate, c.depth_rate_noise ** 2)
-            return self.estimate()
+            return cast(ObserverEstimate, self.estimate())
         # -- predict with the previous input (held over dt) and the previous speed ----------
         z, th, w = self._x
         uo, q = self._u, self._q_prev
@@ -148,7 +152,7 @@ class DepthObserver:
         self._fuse((0.0, 1.0, 0.0), pitch, max(c.pitch_noise ** 2, _R_MIN))
         if depth_rate is not None and c.use_depth_rate:
             self._fuse((0.0, -u, 1.0), depth_rate, max(c.depth_rate_noise ** 2, _R_MIN))
-        return self.estimate()
+        return cast(ObserverEstimate, self.estimate())
 
     def _fuse(self, h, y, r):
         p, x = self._p, self._x

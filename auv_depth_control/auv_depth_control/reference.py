@@ -23,6 +23,7 @@ current rate (the vehicle slowed down) the rate comes down at max_accel.
 
 from dataclasses import dataclass
 import math
+from typing import Any
 
 from auv_depth_control.exceptions import ConfigError
 
@@ -51,7 +52,7 @@ class ReferenceConfig:
             raise ConfigError(f'reference.speed_margin: must be in [0, 1], got '
                               f'{self.speed_margin}')
 
-    def rate_limit(self, speed=None, pitch_limit=0.35):
+    def rate_limit(self, speed: float | None = None, pitch_limit: float = 0.35) -> float:
         """The depth-rate limit (m/s) at forward speed ``speed`` (None: max_rate)."""
         if self.speed_margin > 0.0 and speed is not None:
             return min(self.max_rate,
@@ -77,22 +78,24 @@ class ReferenceModel:
         self.pitch_limit = float(pitch_limit)
         self.reset(None)
 
-    def reset(self, depth=None, rate=0.0):
+    def reset(self, depth: float | None = None, rate: float = 0.0) -> None:
         """Start at ``depth`` with ``rate`` (None: start at the first target, at rest)."""
-        self._z = None if depth is None else float(depth)
+        self._z: Any = None if depth is None else float(depth)   # None until started
         self._v = float(rate)
         self._a = 0.0
-        self._target_rate = None
+        self._target_rate: float | None = None
 
     @property
-    def started(self):
+    def started(self) -> bool:
         return self._z is not None
 
     @property
-    def state(self):
-        return ReferenceState(self._z, self._v, self._a)
+    def state(self) -> ReferenceState | None:
+        """The reference now, or None before the first step."""
+        return None if self._z is None else ReferenceState(self._z, self._v, self._a)
 
-    def step(self, target, dt, target_rate=0.0, speed=None):
+    def step(self, target: float, dt: float, target_rate: float = 0.0,
+             speed: float | None = None) -> ReferenceState:
         """Advance by dt toward ``target`` (m) moving at ``target_rate`` (m/s); returns the
         new ReferenceState. Non-finite input raises ValueError and changes nothing."""
         if not (math.isfinite(target) and math.isfinite(target_rate) and math.isfinite(dt)
@@ -130,4 +133,4 @@ class ReferenceModel:
         a = (v_new - self._v) / dt
         self._z += 0.5 * (self._v + v_new) * dt
         self._v, self._a = v_new, a
-        return self.state
+        return ReferenceState(self._z, self._v, self._a)
