@@ -249,8 +249,8 @@
     min_depth: 0.0
     # references are clamped to at most this, m
     max_depth: 100.0
-    # fill depth_rate (feed-forward) in DepthSetpoint
-    publish_rate: true
+    # send the reference rate as feed-forward: has_depth_rate and depth_rate of DepthSetpoint
+    publish_depth_rate: true
     # timer (publish_rate_hz) | clock (one per /clock message)
     trigger: timer
     # clock time that counts as t = 0 of the profile, s; negative = the node's start time

@@ -51,7 +51,7 @@ class SetpointNode(Node):
         m = DepthSetpoint()
         m.header.stamp = stamp
         m.depth = depth
-        m.has_depth_rate = bool(self.params.values['publish_rate'])
+        m.has_depth_rate = bool(self.params.values['publish_depth_rate'])
         m.depth_rate = rate if m.has_depth_rate else 0.0
         self.pub.publish(m)
 

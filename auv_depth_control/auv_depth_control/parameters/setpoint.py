@@ -18,7 +18,9 @@ SETPOINT_PARAMS = (
     ParamSpec('max_rate', 0.0, 'rate limit of the reference, m/s (0 = off)', 0.0, INF),
     ParamSpec('min_depth', 0.0, 'references are clamped to at least this, m', -INF, INF),
     ParamSpec('max_depth', 100.0, 'references are clamped to at most this, m', -INF, INF),
-    ParamSpec('publish_rate', True, 'fill depth_rate (feed-forward) in DepthSetpoint'),
+    ParamSpec('publish_depth_rate', True,
+              'send the reference rate as feed-forward: has_depth_rate and depth_rate of '
+              'DepthSetpoint'),
 )
 
 # Settings of the node itself (how it runs), beside the profile's parameters.
