@@ -1,6 +1,17 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = 'auv_depth_control'
+
+# The shipped parameter files live at the repository root (config/); `config` in this folder
+# is a symlink to them, so that a plain build copies them and --symlink-install links them
+# into share/auv_depth_control/config, where find_config looks first (through the ament
+# index). Paths are relative to this folder: colcon runs setup.py from here, whatever the
+# directory colcon itself was started in.
+config_files = sorted(glob('config/*.yaml'))
+if not config_files:
+    raise SystemExit('auv_depth_control: no config/*.yaml (is the config symlink intact?)')
 
 setup(
     name=package_name,
@@ -9,13 +20,14 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', config_files),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='AUV depth autopilot maintainers',
     maintainer_email='auv-depth-autopilot@example.org',
-    description='Fuzzy-lead depth autopilot for the AUV: controller, set-point, tuning, '
-                'bag recording and replay, and the paper experiment.',
+    description='Fuzzy-lead depth autopilot for the AUV: controller, set-point, navigation '
+                'adapter, tuning, bag recording and replay.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -25,6 +37,7 @@ setup(
             'recorder = auv_depth_control.bag.recorder:main',
             'player = auv_depth_control.bag.player:main',
             'replay_check = auv_depth_control.bag.replay:main',
+            'nav_adapter = auv_depth_control.nav_adapter_node:main',
         ],
     },
 )
