@@ -1,8 +1,10 @@
 # Internal state of the depth controller, published once per control step for logging,
-# tuning and replay checks. Depths are positive down; angles in rad; pitch positive nose up;
-# delta_s positive pitches the nose down (dives).
+# tuning and replay checks. Marine convention, as DepthPlaneState (SNAME, NED/FRD): depths
+# positive down; angles in rad; pitch positive nose up; delta_s positive pitches the nose down
+# (dives).
 
 # header.stamp: time of the control step.
+# header.frame_id: the vehicle body frame (FRD) of the controlled state; may be empty.
 std_msgs/Header header
 
 # Active control law: "fuzzy_lead" | "fuzzy" | "pid".
