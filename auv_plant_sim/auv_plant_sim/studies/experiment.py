@@ -1,4 +1,4 @@
-"""paper_experiment: the paper's experiment through the real nodes, then the report.
+"""paper_experiment and experiment: scenarios through the real nodes, then the report.
 
 For each controller mode and scenario it starts plant_sim, depth_controller, setpoint and the
 recorder as separate processes (the executables `ros2 run` would start) on a ROS domain of the
@@ -6,7 +6,18 @@ run's own, in simulation-time lockstep; waits for the plant to finish the scenar
 others (SIGINT, so the recorder closes its bag), keeps the bag, and finally writes the report
 (markdown, CSV, JSON, PNG) into one folder.
 
+``paper_experiment`` runs the paper's scenarios with the paper's files (config/paper.yaml and
+sim_lockstep.yaml from the share directory):
+
     paper_experiment [--out out/paper] [--preset table1] [--modes ...] [--scenarios ...]
+
+``experiment`` runs any configuration: a base file (autopilot.yaml by default), the lockstep
+overlay, then the user's ``--params-file`` overlays in order (ROS semantics: later files win),
+and scenarios from the paper or from ``--scenario-file`` YAML (``scenario_files``). Without
+``--modes`` / ``--preset`` the mode and the plant preset are the ones the files configure.
+
+    experiment --params-file mine.yaml [--params-file more.yaml] [--scenario-file mine.yaml]
+               [--scenarios NAME ...] [--modes ...] [--preset ...] [--out out/experiment]
 """
 
 import argparse
@@ -20,11 +31,13 @@ import time
 import yaml
 
 from auv_depth_control.dual_loop import MODES
+from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.model import PRESETS
 from auv_depth_control.parameters.files import find_config
 from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS, scenario_parameters
 
-__all__ = ['run_one', 'main']
+__all__ = ['configured', 'experiment_main', 'main', 'paper_params_files', 'run_case', 'run_one',
+           'write_runs_report']
 
 
 def executable(package, name):
@@ -58,23 +71,40 @@ def _wait_recorder_ready(log, proc, timeout=30.0):
     raise RuntimeError(f'the recorder did not subscribe within {timeout} s, see {log}')
 
 
+def paper_params_files():
+    """The paper's parameter files, from the installed share directory first."""
+    return [find_config('paper.yaml'), find_config('sim_lockstep.yaml')]
+
+
 def run_one(preset, mode, scenario, out, domain_id, storage='mcap', timeout=300.0):
-    """Run one scenario; returns (bag path, wall seconds)."""
-    name = f'{preset}__{mode}__{scenario}'
+    """Run one paper scenario with the paper's files; returns (bag path, wall seconds)."""
+    return run_case(f'{preset}__{mode}__{scenario}', PAPER_SCENARIOS[scenario],
+                    paper_params_files(), out, domain_id, storage, timeout,
+                    plant={'model.preset': preset}, controller={'mode': mode})
+
+
+def run_case(name, scenario, params_files, out, domain_id, storage='mcap', timeout=300.0,
+             plant=None, controller=None, ready_timeout=30.0):
+    """Run ``scenario`` (a Scenario) with ``params_files`` (in order), then the run's own file:
+    the scenario's plant and setpoint parameters, ``plant`` and ``controller`` overrides.
+    ``ready_timeout``: wall s for the nodes to come up before the plant starts.
+    Returns (bag path, wall seconds)."""
     bag = os.path.join(out, 'bags', name)
     logs = os.path.join(out, 'logs')
     os.makedirs(logs, exist_ok=True)
     os.makedirs(os.path.dirname(bag), exist_ok=True)
-    params = scenario_parameters(PAPER_SCENARIOS[scenario])
-    params['plant_sim']['model.preset'] = preset
+    params = scenario_parameters(scenario)
+    params['plant_sim'].update(plant or {})
     params['plant_sim']['sim.wait_for_subscribers'] = 2   # controller and recorder
-    params['depth_controller'] = {'mode': mode}
+    if controller:
+        params['depth_controller'] = dict(controller)
     run_yaml = os.path.join(out, 'params', f'{name}.yaml')
     os.makedirs(os.path.dirname(run_yaml), exist_ok=True)
     with open(run_yaml, 'w') as f:
         yaml.safe_dump({n: {'ros__parameters': p} for n, p in params.items()}, f)
-    args = ['--ros-args', '--params-file', find_config('paper.yaml'),
-            '--params-file', find_config('sim_lockstep.yaml'), '--params-file', run_yaml]
+    args = ['--ros-args']
+    for path in list(params_files) + [run_yaml]:
+        args += ['--params-file', path]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     procs = {}
@@ -88,7 +118,8 @@ def run_one(preset, mode, scenario, out, domain_id, storage='mcap', timeout=300.
                            '--storage', storage, '--use-sim-time'])
         start('setpoint', [executable('auv_depth_control', 'setpoint')] + args)
         start('controller', [executable('auv_depth_control', 'depth_controller')] + args)
-        _wait_recorder_ready(os.path.join(logs, f'{name}.recorder.log'), procs['recorder'])
+        _wait_recorder_ready(os.path.join(logs, f'{name}.recorder.log'), procs['recorder'],
+                             ready_timeout)
         start('plant', [executable('auv_plant_sim', 'plant_sim')] + args)
         plant = procs['plant']
         try:
@@ -145,6 +176,155 @@ def main(argv=None):
     write_report(bags, out, robustness=not args.no_robustness,
                  extra=f'Experiment wall time: {elapsed:.0f} s for {len(runs)} runs.')
     print(f'done in {time.monotonic() - t_all:.0f} s; report: {os.path.join(out, "report.md")}')
+    return 0
+
+
+def _resolve(name_or_path):
+    """A path as given when it exists, else a shipped file by name (share directory first)."""
+    return os.path.abspath(name_or_path) if os.path.isfile(name_or_path) \
+        else find_config(name_or_path)
+
+
+def configured(params_files):
+    """(mode, preset) that the parameter files configure (schema defaults where unset)."""
+    from auv_depth_control.parameters.controller import NODE_PARAMS
+    from auv_depth_control.parameters.schema import load_yaml_params
+    from auv_plant_sim.params import PLANT_PARAMS
+    mode = load_yaml_params(params_files, 'depth_controller', NODE_PARAMS)['mode']
+    preset = load_yaml_params(params_files, 'plant_sim', PLANT_PARAMS)['model.preset']
+    return mode, preset
+
+
+def write_runs_report(runs, out, params_files=(), extra=''):
+    """Metrics and figures of runs of any scenarios: ``runs`` = [(bag, label, mode,
+    Scenario)]. Writes report.md, metrics.csv, metrics.json and fig_runs.png into ``out``."""
+    import csv
+    import json
+
+    from auv_plant_sim.studies.report import _panel, COLUMNS, metrics_table, read_run
+    from auv_plant_sim.studies.scenarios import scenario_metrics
+    os.makedirs(out, exist_ok=True)
+    rows, series, notes = [], [], []
+    for bag, label, mode, sc in runs:
+        s = read_run(bag)
+        d = sc.disturbance
+        # The output disturbance is added to the measurement only: the true depth is known.
+        s['depth_true'] = s['depth'] - d.output_depth * (s['t'] >= d.output_depth_start)
+        try:
+            m = scenario_metrics(sc, s)
+        except (ValueError, ZeroDivisionError, IndexError) as e:
+            m = {}
+            notes.append(f'- {sc.name} ({mode}): no metrics: {e}')
+        rows.append({'preset': label, 'mode': mode, 'scenario': sc.name, 'bag': bag,
+                     'samples': int(len(s['t'])), **m})
+        series.append((f'{label} {mode} {sc.name}', s))
+    with open(os.path.join(out, 'metrics.json'), 'w') as f:
+        json.dump(rows, f, indent=1, default=float)
+    with open(os.path.join(out, 'metrics.csv'), 'w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=['preset', 'mode', 'scenario', 'samples']
+                           + [k for k, _ in COLUMNS], extrasaction='ignore')
+        w.writeheader()
+        w.writerows(rows)
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    n = len(series)
+    fig, axes = plt.subplots((n + 1) // 2, 2, figsize=(12, 3.2 * ((n + 1) // 2)), squeeze=False)
+    for ax, (title, s) in zip(axes.flat, series):
+        _panel(ax, s, title)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, 'fig_runs.png'), dpi=90)
+    plt.close(fig)
+    scen = {sc.name: sc for _, _, _, sc in runs}
+    md = ['# Experiment report', '',
+          'Each run: plant_sim, depth_controller, setpoint and recorder as separate processes '
+          'in simulation-time lockstep; metrics from the recorded bags. Depth positive down. '
+          'The first column is the run label (the plant preset unless --label is given).', '',
+          '## Parameter files (in order; the run files under params/ come last)', '']
+    md += [f'- `{p}`' for p in params_files] + ['', '## Scenarios', '']
+    md += [f'- `{k}` ({v.kind}, {v.duration:g} s): {v.description or "-"}'
+           for k, v in scen.items()]
+    md += ['', '## Metrics', '', metrics_table(rows), ''] + notes
+    md += ['', '## Figures', '', '![fig_runs.png](fig_runs.png)', '']
+    if extra:
+        md += [extra, '']
+    with open(os.path.join(out, 'report.md'), 'w') as f:
+        f.write('\n'.join(md))
+    return rows
+
+
+def experiment_main(argv=None):
+    from auv_plant_sim.studies.scenario_files import load_scenarios
+    p = argparse.ArgumentParser(
+        prog='experiment',
+        description='Run any configuration through the nodes (simulation-time lockstep), record '
+                    'each run and report.')
+    p.add_argument('--params-file', action='append', default=[], metavar='YAML',
+                   help='ROS parameter file laid over the base, in order (repeatable)')
+    p.add_argument('--base', default='autopilot.yaml',
+                   help='first parameter file: a path, or a shipped name (default autopilot.yaml)')
+    p.add_argument('--scenario-file', action='append', default=[], metavar='YAML',
+                   help='scenarios (see auv_plant_sim.studies.scenario_files); repeatable')
+    p.add_argument('--scenarios', nargs='+', help='names to run (default: those of the '
+                   "scenario files, else the paper's)")
+    p.add_argument('--modes', nargs='+', choices=MODES,
+                   help='one run per mode (default: the mode the files configure)')
+    p.add_argument('--preset', choices=sorted(PRESETS),
+                   help='plant preset (default: the one the files configure)')
+    p.add_argument('--label', help='first part of the bag names (default: the preset)')
+    p.add_argument('--out', default=os.path.join('out', 'experiment'))
+    p.add_argument('--storage', default='mcap', choices=('mcap', 'sqlite3'))
+    p.add_argument('--domain-base', type=int, default=60)
+    p.add_argument('--jobs', type=int, default=1, help='runs at a time (default 1)')
+    p.add_argument('--timeout', type=float, default=600.0, help='wall s per run')
+    p.add_argument('--ready-timeout', type=float, default=60.0,
+                   help='wall s for the nodes to start before the plant (default 60)')
+    args = p.parse_args(argv)
+    try:
+        files = [_resolve(args.base), find_config('sim_lockstep.yaml')] + \
+            [_resolve(f) for f in args.params_file]
+        own = load_scenarios(args.scenario_file)
+        known = {**PAPER_SCENARIOS, **own}
+        names = args.scenarios or list(own or PAPER_SCENARIOS)
+        missing = [n for n in names if n not in known]
+        if missing:
+            raise ConfigError(f'unknown scenarios {missing}; known: {sorted(known)}')
+        mode, preset = configured(files)
+    except (ConfigError, FileNotFoundError) as e:
+        print(f'experiment: {e}', file=sys.stderr)
+        return 2
+    preset = args.preset or preset
+    label = args.label or preset
+    if '__' in label or '/' in label:
+        print('experiment: --label must not contain "__" or "/"', file=sys.stderr)
+        return 2
+    modes = args.modes or [mode]
+    plant = {'model.preset': args.preset} if args.preset else None
+    cases = [(m, n) for m in modes for n in names]
+    out = os.path.abspath(args.out)
+    os.makedirs(out, exist_ok=True)
+    print(f'{len(cases)} runs with {", ".join(files)}; bags in {os.path.join(out, "bags")}',
+          flush=True)
+    t_all = time.monotonic()
+
+    def one(i):
+        m, n = cases[i]
+        bag, wall = run_case(f'{label}__{m}__{n}', known[n], files, out,
+                             args.domain_base + i % 40, args.storage, args.timeout,
+                             plant=plant, controller={'mode': m} if args.modes else None,
+                             ready_timeout=args.ready_timeout)
+        print(f'[{i + 1:2d}/{len(cases)}] {label} {m:10s} {n:12s} {known[n].duration:4.0f} s '
+              f'sim in {wall:5.1f} s wall', flush=True)
+        return bag, label, m, known[n]
+
+    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        runs = list(pool.map(one, range(len(cases))))
+    write_runs_report(runs, out, files,
+                      extra=f'Experiment wall time: {time.monotonic() - t_all:.0f} s for '
+                            f'{len(runs)} runs.')
+    print(f'done; report: {os.path.join(out, "report.md")}')
     return 0
 
 
