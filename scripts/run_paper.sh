@@ -6,5 +6,6 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash scripts/setup.sh
 source scripts/env.sh
+# paper_experiment belongs to auv_plant_sim (the studies stand on the simulator).
 exec "$(python -c "from ament_index_python.packages import get_package_prefix as p; \
-print(p('auv_depth_control'))")/lib/auv_depth_control/paper_experiment" "$@"
+print(p('auv_plant_sim'))")/lib/auv_plant_sim/paper_experiment" "$@"
