@@ -33,6 +33,8 @@
        MCAP decoder, manifests validated with catkin_pkg -->
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
   <test_depend>python3-catkin-pkg-modules</test_depend>
+  <!-- test/test_nav_adapter.py builds the quaternions of its Odometry and Imu messages -->
+  <test_depend>geometry_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
