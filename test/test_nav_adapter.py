@@ -131,3 +131,21 @@ def test_bad_density_stops_the_start_and_is_refused_at_run_time(ros_context):
         assert r.successful and node.cfg.pressure_depth.rho == 1000.0
     finally:
         node.destroy_node()
+
+
+def test_adapter_deploys_without_the_simulator():
+    """The adapter runs on the vehicle: it imports nothing from auv_plant_sim."""
+    import subprocess
+    import sys
+    program = (
+        'import importlib.abc, sys\n'
+        'class Block(importlib.abc.MetaPathFinder):\n'
+        '    def find_spec(self, name, path=None, target=None):\n'
+        "        if name.split('.')[0] == 'auv_plant_sim':\n"
+        "            raise ImportError('blocked: ' + name)\n"
+        'sys.meta_path.insert(0, Block())\n'
+        'import auv_depth_control.nav_adapter_node\n'
+        "assert not [m for m in sys.modules if m.split('.')[0] == 'auv_plant_sim']\n")
+    r = subprocess.run([sys.executable, '-c', program], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr[-2000:]
