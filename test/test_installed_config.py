@@ -6,15 +6,20 @@ Families:
   ``find_config`` (what paper_experiment and the README's commands use) run from yet another
   directory against that install resolves each file inside its share directory, although the
   source tree is not on the path.
+- symlink build: the same with --symlink-install links each file into share/, and
+  ``find_config`` answers with the share path although the source tree is importable too.
 - this workspace: the --symlink-install build of scripts/setup.sh has them in its share too,
   and ``find_config`` answers from there before the source tree.
 """
 
 import filecmp
 import glob
+import json
 import os
 import subprocess
 import sys
+
+import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIGS = sorted(os.path.basename(p) for p in glob.glob(os.path.join(REPO, 'config', '*.yaml')))
@@ -34,8 +39,10 @@ def _clean_env(**extra):
     return env
 
 
-def test_plain_build_from_another_directory_installs_and_finds_the_configs(tmp_path):
-    """colcon build (no --symlink-install) from an unrelated cwd: copies in share/, found there."""
+@pytest.mark.parametrize('symlink', [False, True], ids=['plain', 'symlink'])
+def test_build_from_another_directory_installs_and_finds_the_configs(tmp_path, symlink):
+    """colcon build from an unrelated cwd: copies (plain) or links (--symlink-install) in
+    share/, and find_config run from yet another directory answers from there."""
     assert 'paper.yaml' in CONFIGS and 'sim_lockstep.yaml' in CONFIGS
     elsewhere = tmp_path / 'elsewhere'
     elsewhere.mkdir()
@@ -43,28 +50,31 @@ def test_plain_build_from_another_directory_installs_and_finds_the_configs(tmp_p
         COLCON + ['--log-base', str(tmp_path / 'log'), 'build',
                   '--base-paths', os.path.join(REPO, 'auv_depth_control'),
                   '--build-base', str(tmp_path / 'build'),
-                  '--install-base', str(tmp_path / 'install')],
+                  '--install-base', str(tmp_path / 'install')]
+        + (['--symlink-install'] if symlink else []),
         cwd=elsewhere, env=_clean_env(), capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     prefix = tmp_path / 'install' / 'auv_depth_control'
     share = prefix / 'share' / 'auv_depth_control' / 'config'
     for name in CONFIGS:
         f = share / name
-        assert f.is_file() and not f.is_symlink(), f'{f}: not an installed copy'
+        assert f.is_file() and f.is_symlink() == symlink, f'{f}: not installed as expected'
         assert filecmp.cmp(f, os.path.join(REPO, 'config', name), shallow=False)
 
-    (site,) = glob.glob(str(prefix / 'lib' / 'python3*' / 'site-packages'))
+    # As a user would: source the install's local_setup, then run from elsewhere.
     other = tmp_path / 'unrelated'
     other.mkdir()
-    ament = os.pathsep.join([str(prefix)] + [p for p in os.environ.get(
-        'AMENT_PREFIX_PATH', '').split(os.pathsep) if p and 'auv_depth_control' not in p])
-    r = subprocess.run([sys.executable, '-c', LOOKUP, *CONFIGS], cwd=other,
-                       env=_clean_env(PYTHONPATH=site, AMENT_PREFIX_PATH=ament),
-                       capture_output=True, text=True, timeout=60)
+    ament = os.pathsep.join(p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)
+                            if p and 'auv_depth_control' not in p)
+    script = (f'source {tmp_path / "install" / "local_setup.bash"} && '
+              f'exec {sys.executable} -c "$0" "$@"')
+    r = subprocess.run(['bash', '-c', script, LOOKUP, *CONFIGS], cwd=other,
+                       env=_clean_env(AMENT_PREFIX_PATH=ament), capture_output=True, text=True,
+                       timeout=60)
     assert r.returncode == 0, r.stderr[-2000:]
-    import json
     out = json.loads(r.stdout.strip().splitlines()[-1])
-    assert out['module'].startswith(site), 'the installed package was not the one imported'
+    # The package imported is the temporary install's (a symlink install: its build folder).
+    assert out['module'].startswith(str(tmp_path / ('build' if symlink else 'install'))), out
     assert out['found'] == {n: str(share / n) for n in CONFIGS}
 
 
