@@ -9,6 +9,7 @@
 
 
 
+
 # ---- plant simulator (auv_plant_sim) ----
 /**/plant_sim:
   ros__parameters:
@@ -326,3 +327,27 @@
     trigger: timer
     # clock time that counts as t = 0 of the profile, s; negative = the node's start time
     time_origin: 0.0
+
+# ---- navigation adapter: Odometry or FluidPressure + Imu -> state (auv_depth_control) ----
+/**/nav_adapter:
+  ros__parameters:
+    # odometry (nav_msgs/Odometry on odom) | pressure_imu (sensor_msgs/FluidPressure on pressure +
+    # sensor_msgs/Imu on imu)
+    source: odometry
+    # header.frame_id of the published state: the body frame in the marine convention of its fields
+    # (REP 103 suffix _frd); empty = the source frame
+    frame_id: base_link_frd
+    # odometry: z of the water surface in the odometry world frame (ENU), m; depth = depth_datum -
+    # z
+    depth_datum: 0.0
+    # pressure: water density rho, kg/m^3
+    water_density: 1025.0
+    # pressure: gravitational acceleration g, m/s^2
+    gravity: 9.80665
+    # pressure: absolute pressure at the surface p_atm, Pa; depth = (p - p_atm) / (rho g)
+    atmospheric_pressure: 101325.0
+    # pressure: time constant of the low-pass on the differenced depth, s (0 = raw difference)
+    depth_rate_filter: 0.1
+    # pressure: the latest Imu sample must be at most this much older or newer than the pressure
+    # sample, s
+    max_imu_age: 0.1

@@ -14,7 +14,7 @@ CORE_MODULES=(auv_depth_control.exceptions auv_depth_control.model auv_depth_con
   auv_depth_control.lead auv_depth_control.pid auv_depth_control.dual_loop
   auv_depth_control.setpoint auv_depth_control.autopilot auv_depth_control.lockstep
   auv_depth_control.parameters.schema auv_depth_control.observer auv_depth_control.reference
-  auv_plant_sim.simulator)
+  auv_depth_control.frames auv_plant_sim.simulator)
 
 # Lint (ruff: the ament style, ruff.toml) and the types of the pure core's public API (mypy).
 ruff check --quiet .

@@ -33,6 +33,9 @@ KEYS = {
 ROS_PACKAGES = {'rclpy', 'std_msgs', 'diagnostic_msgs', 'rosgraph_msgs', 'rcl_interfaces',
                 'ament_index_python', 'nav_msgs', 'sensor_msgs', 'geometry_msgs',
                 'builtin_interfaces', 'auv_interfaces', 'auv_depth_control', 'auv_plant_sim'}
+# The repository's own tools (tools/*.py), which root tests import from the checkout.
+TOOLS = {os.path.splitext(f)[0] for f in os.listdir(os.path.join(REPO, 'tools'))
+         if f.endswith('.py')}
 # Keys that the rosdep database of an older rosdistro may lack: defined in our rosdep source.
 PIP_KEYS = {'python3-rosbags-pip', 'python3-mcap-pip', 'python3-mcap-ros2-support-pip'}
 
@@ -91,7 +94,7 @@ def required_keys(folder):
     helper beside the tests) need no key."""
     need, unknown = {}, []
     for path in python_files(folder):
-        local = {os.path.splitext(f)[0] for f in os.listdir(os.path.dirname(path))}
+        local = {os.path.splitext(f)[0] for f in os.listdir(os.path.dirname(path))} | TOOLS
         for mod in imported_modules(path):
             if mod in local:
                 continue

@@ -17,15 +17,16 @@ from ros_helpers import AUTOPILOT_YAML, CONFIG, params_args, REPO
 import yaml
 
 from auv_depth_control.controller_node import DepthControllerNode
-from auv_depth_control.parameters import controller, setpoint
+from auv_depth_control.nav_adapter_node import NavAdapterNode
+from auv_depth_control.parameters import controller, nav_adapter, setpoint
 from auv_depth_control.setpoint_node import SetpointNode
 from auv_plant_sim.params import PLANT_PARAMS
 from auv_plant_sim.plant_sim_node import PlantSimNode
 
 SCHEMAS = {'plant_sim': PLANT_PARAMS, 'depth_controller': controller.NODE_PARAMS,
-           'setpoint': setpoint.NODE_PARAMS}
+           'setpoint': setpoint.NODE_PARAMS, 'nav_adapter': nav_adapter.NODE_PARAMS}
 NODES = {'plant_sim': PlantSimNode, 'depth_controller': DepthControllerNode,
-         'setpoint': SetpointNode}
+         'setpoint': SetpointNode, 'nav_adapter': NavAdapterNode}
 
 
 def _blocks(path):

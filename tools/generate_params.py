@@ -16,7 +16,7 @@ from pathlib import Path
 import sys
 import textwrap
 
-from auv_depth_control.parameters import controller, setpoint
+from auv_depth_control.parameters import controller, nav_adapter, setpoint
 from auv_plant_sim import params as plant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,6 +30,8 @@ NODES = (
     ('plant_sim', 'auv_plant_sim', plant.PLANT_PARAMS, 'plant simulator'),
     ('depth_controller', 'auv_depth_control', controller.NODE_PARAMS, 'depth controller'),
     ('setpoint', 'auv_depth_control', setpoint.NODE_PARAMS, 'setpoint generator'),
+    ('nav_adapter', 'auv_depth_control', nav_adapter.NODE_PARAMS,
+     'navigation adapter: Odometry or FluidPressure + Imu -> state'),
 )
 
 YAML_HEADER = """\

@@ -20,7 +20,6 @@ from auv_depth_control.model import (
     PlantModel,
     PRESETS,
 )
-from auv_plant_sim.simulator import DepthPlanePlant
 
 # Table 1 of the paper: Iyy, M_qdot, M_q, M_theta, M_delta_s, and the forward speed U.
 TABLE1 = dict(iyy=3.45, m_qdot=-4.88, m_q=-6.87, m_theta=-5.77, m_delta_s=-3.46, u=3.0)
@@ -207,19 +206,3 @@ def test_scaling_does_not_touch_the_disturbance_inputs():
     _, b0 = m.matrices()
     _, b1 = m.scaled(0.7, 1.3, 0.7, 1.3).matrices()
     assert_allclose(b1[:, 1:], b0[:, 1:], rtol=0, atol=0)
-
-
-# --- signs -----------------------------------------------------------------------------------
-
-@pytest.mark.parametrize('preset', sorted(PRESETS))
-def test_positive_stern_plane_pitches_nose_down_and_dives(preset):
-    """A positive delta_s held for 3 s makes pitch negative (nose down) and depth increase."""
-    plant = DepthPlanePlant(model_from_preset(preset), 0.01)
-    plant.step(0.1)
-    q, _, _ = plant.state
-    assert q < 0.0
-    for _ in range(299):
-        plant.step(0.1)
-    q, z, theta = plant.state
-    assert theta < 0.0
-    assert z > 0.0

@@ -13,7 +13,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from auv_depth_control.exceptions import ConfigError
-from auv_depth_control.model import model_from_preset
+from auv_depth_control.model import model_from_preset, PRESETS
 from auv_plant_sim.simulator import (
     ActuatorConfig,
     DepthPlanePlant,
@@ -283,3 +283,19 @@ def test_bad_speed_scale_is_refused():
         DisturbanceConfig(speed_scale=0.0)
     with pytest.raises(ConfigError, match='noise.pitch_std'):
         NoiseConfig(pitch_std=-1.0)
+
+
+# --- signs -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize('preset', sorted(PRESETS))
+def test_positive_stern_plane_pitches_nose_down_and_dives(preset):
+    """A positive delta_s held for 3 s makes pitch negative (nose down) and depth increase."""
+    plant = DepthPlanePlant(model_from_preset(preset), 0.01)
+    plant.step(0.1)
+    q, _, _ = plant.state
+    assert q < 0.0
+    for _ in range(299):
+        plant.step(0.1)
+    q, z, theta = plant.state
+    assert theta < 0.0
+    assert z > 0.0
