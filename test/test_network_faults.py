@@ -76,6 +76,9 @@ from auv_depth_control.parameters.schema import load_yaml_params
 from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
 from auv_plant_sim.simulator import DepthPlanePlant
 
+# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
+pytestmark = pytest.mark.timing
+
 _CTRL = load_yaml_params([AUTOPILOT_YAML], 'depth_controller', CONTROLLER_PARAMS)
 TIMEOUT = _CTRL['watchdog.timeout']          # 0.5 s
 SAFE = _CTRL['failsafe.delta_s']             # 0.0 rad
@@ -93,9 +96,6 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from auv_interfaces.msg import ControllerState, DepthPlaneState, SternPlaneCommand
 from auv_depth_control.runtime import CONTROL_QOS
-
-# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
-pytestmark = pytest.mark.timing
 
 TYPES = {'controller_state': ControllerState, 'state': DepthPlaneState,
          'delta_s_cmd': SternPlaneCommand}
@@ -280,8 +280,11 @@ def test_link_cut_gives_failsafe_then_control_resumes(two_hosts, domain_id):
     args = params_args(AUTOPILOT_YAML)
     h = two_hosts
     h.spawn('plant', 'plant_sim', [executable('auv_plant_sim', 'plant_sim')] + args, env)
+    # No delta_s rate limit on the controller: the failsafe command is then reached in one
+    # period, and the test times detection alone (the rate-limited approach is tested apart).
     h.spawn('ctrl', 'depth_controller',
-            [executable('auv_depth_control', 'depth_controller')] + args, env)
+            [executable('auv_depth_control', 'depth_controller')] + args
+            + ['-p', 'delta_rate_limit:=0.0'], env)
     h.spawn('ctrl', 'setpoint', [executable('auv_depth_control', 'setpoint')] + args, env)
     at_ctrl = Probe(h.spawn('ctrl', 'probe_ctrl',
                             [sys.executable, '-c', PROBE, 'ctrl', 'controller_state', 'state'],

@@ -251,7 +251,12 @@ def test_kill_9_and_restart(victim, ros_context, executor, domain_id, tmp_path):
             'recorder', [executable('auv_depth_control', 'recorder'), '-o', str(bag),
                          '--discovery-period', '0.05', '--flush-period', '0.2'], env, tmp_path)
         for name, (pkg, exe) in NODES.items():
-            procs[name] = NodeProcess(name, [executable(pkg, exe)] + args, env, tmp_path)
+            # No delta_s rate limit on the controller: the failsafe command is then reached in
+            # one period and the test times detection alone (the rate-limited approach to it is
+            # tested in auv_plant_sim/test/test_safety.py).
+            extra = ['-p', 'delta_rate_limit:=0.0'] if name == 'controller' else []
+            procs[name] = NodeProcess(name, [executable(pkg, exe)] + args + extra, env,
+                                      tmp_path)
 
         def controlling(since=0.0):
             cs = probe.cs_after(since)
