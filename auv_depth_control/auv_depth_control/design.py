@@ -29,7 +29,7 @@ seed: deterministic.
 """
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 import sys
 
@@ -246,14 +246,16 @@ def design(model, tau=0.1, dt=0.02, rate_limit=0.5, inner_pm=50.0, inner_gm=8.0,
     inner = PidGains(kp=float(kp), ki=float(ki), kd=float(kd), derivative_filter=tf,
                      name='inner_pid')
 
-    from auv_depth_control.dual_loop import DualLoopConfig
-    from auv_depth_control.observer import ObserverConfig
+    from auv_depth_control.parameters.controller import paper_controller_config
+    # The paper's pid configuration (no reference model, no feed-forward, no rate limit) with
+    # the observer on: the outer loop is designed on the estimates.
+    base = paper_controller_config(mode='pid')
 
     def outer_cfg(p):
         okp, oki, okd = p
-        return DualLoopConfig(mode='pid', inner_pid=inner, observer=ObserverConfig(True),
-                              outer_pid=PidGains(kp=okp, ki=oki if outer_ki else 0.0, kd=okd,
-                                                 name='outer_pid'))
+        return base.with_changes(inner_pid=inner, observer=replace(base.observer, enabled=True),
+                                 outer_pid=PidGains(kp=okp, ki=oki if outer_ki else 0.0, kd=okd,
+                                                    name='outer_pid'))
 
     def outer_cost(p):
         cfg = outer_cfg(p)

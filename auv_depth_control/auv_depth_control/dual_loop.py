@@ -41,11 +41,11 @@ to the bit):
 """
 
 import copy
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 import math
 
 from auv_depth_control.exceptions import ConfigError
-from auv_depth_control.fuzzy import controller_from_dict, MamdaniController, PAPER_FUZZY
+from auv_depth_control.fuzzy import controller_from_dict, MamdaniController
 from auv_depth_control.lead import LeadCompensator, LeadConfig
 from auv_depth_control.observer import DepthObserver, ObserverConfig
 from auv_depth_control.pid import Pid, PidGains
@@ -63,34 +63,39 @@ def _pos(name, v, allow_zero=False):
 
 @dataclass(frozen=True)
 class DualLoopConfig:
-    mode: str = 'fuzzy_lead'
+    """The controller's configuration. No defaults: every value comes from the node schema
+    (``auv_depth_control.parameters.controller``: ``default_controller_config()`` is the vehicle
+    configuration, ``paper_controller_config()`` the paper's), so there is one definition of
+    each. The extras after the paper's fields are off in the paper configuration."""
+
+    mode: str
     # Fuzzy outer loop: tables in the PAPER_FUZZY layout, plus scaling gains.
-    fuzzy: dict = field(default_factory=lambda: PAPER_FUZZY)
-    e_gain: float = 1.0       # 1/m: e in the fuzzy universe = e_gain * e
-    de_gain: float = 1.0      # s/m
-    u_gain: float = 1.0       # rad per unit of fuzzy output
-    de_filter: float = 0.0    # s, first-order filter on the change of error (0 = none)
-    fuzzy_integral_gain: float = 0.0   # rad/(m s), 0 = off (the paper has none)
-    fuzzy_integral_limit: float = 0.2  # rad
-    lead: LeadConfig = LeadConfig()
-    outer_pid: PidGains = PidGains(name='outer_pid')
-    inner_pid: PidGains = PidGains(kp=2.0, kd=1.0, name='inner_pid')
-    feedforward: bool = False
-    feedforward_speed: float = 3.0     # m/s, U in theta_ff = -z_ref_rate / U
-    pitch_limit: float = 0.35          # rad
-    delta_limit: float = 0.4           # rad
-    delta_rate_limit: float = 0.0      # rad/s, 0 = off
-    bumpless_time: float = 2.0         # s
-    default_output: float = 0.0        # fuzzy output when no rule fires
-    # -- vehicle-grade extras (all off by default: the paper's controller) --
-    reference: ReferenceConfig = ReferenceConfig()
-    observer: ObserverConfig = ObserverConfig()
-    heave_feedforward: bool = False    # add w_hat / U to the pitch feed-forward (observer)
-    speed_scheduling: bool = False     # use the measured speed given to update()
-    min_speed: float = 0.5             # m/s, floor of the measured speed
-    integral_band: float = 0.0         # m, outer integral only while |e| < band (0 = always)
-    lead_max_hf_gain: float = 0.0      # bound on |K| / alpha of the lead (0 = no bound)
-    feedforward_lead_time: float = 0.0  # s, theta_ff = -(z_r_dot + T z_r_ddot) / U (reference)
+    fuzzy: dict
+    e_gain: float  # 1/m: e in the fuzzy universe = e_gain * e
+    de_gain: float  # s/m
+    u_gain: float  # rad per unit of fuzzy output
+    de_filter: float  # s, first-order filter on the change of error (0 = none)
+    fuzzy_integral_gain: float  # rad/(m s), 0 = off (the paper has none)
+    fuzzy_integral_limit: float  # rad
+    lead: LeadConfig
+    outer_pid: PidGains
+    inner_pid: PidGains
+    feedforward: bool
+    feedforward_speed: float  # m/s, U in theta_ff = -z_ref_rate / U
+    pitch_limit: float  # rad
+    delta_limit: float  # rad
+    delta_rate_limit: float  # rad/s, 0 = off
+    bumpless_time: float  # s
+    default_output: float  # fuzzy output when no rule fires
+    # -- vehicle-grade extras (off in the paper's configuration) --
+    reference: ReferenceConfig
+    observer: ObserverConfig
+    heave_feedforward: bool  # add w_hat / U to the pitch feed-forward (observer)
+    speed_scheduling: bool  # use the measured speed given to update()
+    min_speed: float  # m/s, floor of the measured speed
+    integral_band: float  # m, outer integral only while |e| < band (0 = always)
+    lead_max_hf_gain: float  # bound on |K| / alpha of the lead (0 = no bound)
+    feedforward_lead_time: float  # s, theta_ff = -(z_r_dot + T z_r_ddot) / U (reference)
 
     def __post_init__(self):
         if self.mode not in MODES:

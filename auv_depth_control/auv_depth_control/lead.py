@@ -12,9 +12,10 @@ __all__ = ['LeadConfig', 'LeadCompensator']
 
 @dataclass(frozen=True)
 class LeadConfig:
-    gain: float = 1.0        # K, dimensionless (rad of pitch per rad of fuzzy output)
-    time_constant: float = 1.0  # T, s
-    alpha: float = 0.1       # 0 < alpha < 1: pole at 1/(alpha T), zero at 1/T
+    # No defaults: the values are parameters (lead.gain, lead.time_constant, lead.alpha).
+    gain: float              # K, dimensionless (rad of pitch per rad of fuzzy output)
+    time_constant: float     # T, s
+    alpha: float             # 0 < alpha < 1: pole at 1/(alpha T), zero at 1/T
 
     def __post_init__(self):
         for name in ('gain', 'time_constant', 'alpha'):

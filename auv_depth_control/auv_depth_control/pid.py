@@ -55,7 +55,12 @@ class PidGains:
             return 1.0
         ti = self.kp / self.ki
         td = self.kd / self.kp
-        return math.sqrt(ti * td) if td > 0.0 else ti
+        # Gains so small that Ti or Ti Td underflow to 0 (hypothesis found kd = 5e-324 and
+        # kp = 5e-324) would make the tracking time 0: fall back to Ti, then 1 s; never 0.
+        for tt in ((math.sqrt(ti * td) if td > 0.0 else ti), ti):
+            if tt > 0.0:
+                return tt
+        return 1.0
 
 
 class Pid:

@@ -147,11 +147,11 @@ def test_alpha_outside_zero_one_is_refused(alpha):
 def test_bad_lead_parameters_are_refused(kwargs, field):
     """A non-positive T or a non-finite gain raises ConfigError naming it."""
     with pytest.raises(ConfigError, match=field):
-        LeadConfig(**kwargs)
+        LeadConfig(**{'gain': 1.0, 'time_constant': 2.0, 'alpha': 0.1, **kwargs})
 
 
 @pytest.mark.parametrize('dt', [0.0, -0.01, float('nan'), float('inf')])
 def test_bad_dt_is_refused(dt):
     """dt must be finite and > 0."""
     with pytest.raises(ConfigError, match='^dt'):
-        LeadCompensator(LeadConfig(), dt)
+        LeadCompensator(LeadConfig(1.0, 2.0, 0.1), dt)

@@ -7,6 +7,7 @@ set_gains keep the output continuous), gains validation.
 """
 
 import copy
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -216,3 +217,14 @@ def test_effective_tracking_time():
         pytest.approx(math.sqrt(4.0 * 0.5))
     assert PidGains(kp=2.0, ki=0.5).effective_tracking_time == pytest.approx(4.0)
     assert PidGains(kp=2.0, ki=0.5, tracking_time=0.3).effective_tracking_time == 0.3
+
+
+def test_tracking_time_never_zero_with_a_denormal_derivative_gain():
+    """kd = 5e-324 makes Ti Td underflow to 0: the tracking time falls back to Ti (hypothesis
+    found the ZeroDivisionError through test_safety)."""
+    g = PidGains(kp=1.0, ki=2.48, kd=5e-324, name='inner_pid')
+    assert g.effective_tracking_time == 1.0 / 2.48
+    pid = Pid(replace(g, output_min=-0.3, output_max=0.3))
+    assert math.isfinite(pid.update(10.0, 0.0, 0.02))
+    tiny = PidGains(kp=5e-324, ki=2.48, name='inner_pid')   # Ti = kp / ki underflows to 0
+    assert tiny.effective_tracking_time == 1.0

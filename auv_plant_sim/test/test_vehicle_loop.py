@@ -13,7 +13,7 @@ import os
 import numpy as np
 import pytest
 
-from auv_depth_control.dual_loop import DualLoopConfig, DualLoopController, MODES
+from auv_depth_control.dual_loop import DualLoopController, MODES
 from auv_depth_control.model import model_from_preset
 from auv_depth_control.parameters.controller import (
     default_controller_config,
@@ -25,8 +25,9 @@ DT = 0.02
 GOLDEN = os.environ.get('AUV_VEHICLE_GOLDEN', '/work/scratch/vehicle_golden.npz')
 
 
-def test_extras_default_off():
-    c = DualLoopConfig()
+def test_extras_are_off_in_the_paper_configuration():
+    """config/paper.yaml turns every vehicle-grade extra off."""
+    c = paper_controller_config()
     assert not (c.reference.enabled or c.observer.enabled or c.heave_feedforward
                 or c.speed_scheduling)
     assert c.integral_band == 0.0 and c.lead_max_hf_gain == 0.0
