@@ -22,6 +22,7 @@ setup(
             'depth_controller = auv_depth_control.controller_node:main',
             'setpoint = auv_depth_control.setpoint_node:main',
             'zn_tune = auv_depth_control.tuning:main',
+            'loop_design = auv_depth_control.design:main',
             'recorder = auv_depth_control.bag.recorder:main',
             'player = auv_depth_control.bag.player:main',
             'replay_check = auv_depth_control.bag.replay:main',

@@ -22,6 +22,7 @@ setup(
             'plant_sim = auv_plant_sim.plant_sim_node:main',
             'report = auv_plant_sim.studies.report:main',
             'paper_experiment = auv_plant_sim.studies.experiment:main',
+            'simulate = auv_plant_sim.studies.simulate:main',
         ],
     },
 )

@@ -1,0 +1,317 @@
+"""simulate: the closed loop of the three nodes in one process, from their parameter files.
+
+    simulate --params-file A.yaml [--params-file B.yaml ...] [-p node:name:=value ...]
+             [--out run.csv] [--duration S] [--quiet]
+
+The files are the ones the nodes take (``ros2 run ... --ros-args --params-file A.yaml``): the
+``plant_sim`` block sets the plant, actuator, noise, disturbances, initial depth and
+``sim.duration``; the ``setpoint`` block the profile; the ``depth_controller`` block the
+controller. Values are checked as rclpy and the schemas check them (type, bounds, choices,
+then the whole set); the first problem ends the program with one line naming the file or
+option and the parameter, exit status 2.
+
+What runs is what the simulation-time lockstep of the nodes runs (config/sim_lockstep.yaml),
+step for step (test/test_simulate.py shows it equal to a lockstep run of the three nodes):
+
+- the plant (``plant_for``: the linear ``DepthPlanePlant`` or the nonlinear ``RemusPlant``)
+  with the period 1 / ``sim.publish_rate_hz`` split into the node's substeps (one in sim-time
+  mode; ``sim.rate_hz / sim.publish_rate_hz`` in wall-clock mode), its state published at
+  t_k = k / publish_rate, stamped to the nanosecond;
+- the ``SetpointGenerator`` sampled at each stamp minus ``time_origin`` (``trigger: clock``),
+  its depth rate passed on only when ``publish_rate`` is true;
+- the controller node's ``Autopilot`` (input checks, clamping, depth-envelope failsafe, the
+  dual loop) stepped once per state with the measured speed; a rejected state gets no answer,
+  as in the node, whose watchdog then sends the failsafe command after ``watchdog.timeout``
+  (if that is shorter than the plant's ``sim.lockstep_timeout``; otherwise the plant steps
+  with the last command held);
+- the plant stepping with that command until t >= ``sim.duration`` (``--duration``
+  overrides it); the last state (t = duration) is answered but not integrated.
+
+Output: a CSV (``COLUMNS``, one row per stamp, full float precision) and the metrics as JSON
+on stdout (``run_metrics``).
+"""
+
+import argparse
+import csv
+import json
+import math
+import sys
+
+import numpy as np
+import yaml
+
+from auv_depth_control.autopilot import Autopilot
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.parameters.controller import controller_from_params
+from auv_depth_control.parameters.controller import NODE_PARAMS as CONTROLLER_NODE_PARAMS
+from auv_depth_control.parameters.schema import check_value, load_yaml_params
+from auv_depth_control.parameters.setpoint import NODE_PARAMS as SETPOINT_NODE_PARAMS
+from auv_depth_control.parameters.setpoint import setpoint_from_params
+from auv_depth_control.setpoint import SetpointGenerator
+from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
+from auv_plant_sim.remus import plant_for
+from auv_plant_sim.studies.acceptance import (
+    actuator_activity,
+    overshoot_pct,
+    peak_to_peak,
+    settling_time,
+)
+
+__all__ = ['NODES', 'COLUMNS', 'load_parameters', 'simulate', 'run_metrics', 'write_csv',
+           'main']
+
+NODES = {'plant_sim': PLANT_PARAMS, 'setpoint': SETPOINT_NODE_PARAMS,
+         'depth_controller': CONTROLLER_NODE_PARAMS}
+
+# One row per state stamp. depth_setpoint(_rate): as the setpoint node publishes them; depth,
+# depth_rate, pitch, pitch_rate, speed_measured: the state message; *_true: the plant's state;
+# delta_s: the command; delta_s_actual: the stern plane at t_k; the rest: ControllerState.
+COLUMNS = ('t', 'depth_setpoint', 'depth_setpoint_rate', 'depth', 'depth_true', 'depth_rate',
+           'pitch', 'pitch_true', 'pitch_rate', 'speed_measured', 'delta_s', 'delta_s_actual',
+           'pitch_reference', 'feedforward_pitch', 'fuzzy_output', 'lead_output',
+           'reference_depth', 'reference_rate', 'depth_estimate', 'depth_rate_estimate',
+           'heave_estimate', 'speed', 'status', 'state_rejected')
+
+_TYPE_NAMES = {'bool': 'bool', 'int': 'integer', 'float': 'double', 'str': 'string',
+               'float_list': 'double array', 'str_list': 'string array'}
+
+
+def _ros_type_ok(kind, v):
+    """Whether a YAML value has the ROS type of the declared parameter (rclpy is strict: an
+    integer is not a double)."""
+    if kind == 'bool':
+        return isinstance(v, bool)
+    if kind == 'int':
+        return isinstance(v, int) and not isinstance(v, bool)
+    if kind == 'float':
+        return isinstance(v, float)
+    if kind == 'str':
+        return isinstance(v, str)
+    if not isinstance(v, list):
+        return False
+    if kind == 'float_list':
+        return all(isinstance(x, float) for x in v)
+    return all(isinstance(x, str) for x in v)
+
+
+def _checked(spec, value, where):
+    if not _ros_type_ok(spec.kind, value):
+        raise ConfigError(f'{where}: {spec.name}: {value!r} is not a {_TYPE_NAMES[spec.kind]}')
+    try:
+        return check_value(spec, value)
+    except (ConfigError, TypeError, ValueError) as e:
+        raise ConfigError(f'{where}: {e}') from None
+
+
+def _read_yaml(path):
+    try:
+        with open(path) as f:
+            doc = yaml.safe_load(f) or {}
+    except OSError as e:
+        raise ConfigError(f'{path}: cannot read: {e.strerror}') from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f'{path}: not YAML: {" ".join(str(e).split())}') from None
+    if not isinstance(doc, dict):
+        raise ConfigError(f'{path}: not a ROS parameter file (no node blocks)')
+    return doc
+
+
+def _parse_override(text):
+    """'node:name:=value' (as ``--ros-args -p`` takes it) -> (node, name, value)."""
+    head, sep, raw = text.partition(':=')
+    node, colon, name = head.partition(':')
+    if not sep or not colon or not node or not name:
+        raise ConfigError(f'-p {text}: expected node:name:=value')
+    if node not in NODES:
+        raise ConfigError(f'-p {text}: unknown node {node!r} (one of {", ".join(NODES)})')
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        value = raw
+    return node, name, value
+
+
+def load_parameters(files, overrides=()):
+    """{node: {name: value}} for the three nodes from the parameter files (in order, as rclpy
+    overlays them) and ``node:name:=value`` overrides; ConfigError naming the file or the
+    option and the parameter."""
+    for path in files:
+        doc = _read_yaml(path)
+        for node, specs in NODES.items():
+            by_name = {s.name: s for s in specs}
+            file_values = load_yaml_params([path], node, specs)
+            for key in ('/**', node, '/' + node, '/**/' + node):
+                block = doc.get(key) or {}
+                params = block.get('ros__parameters') if isinstance(block, dict) else None
+                for name in (params or {}):
+                    if name in by_name:
+                        _checked(by_name[name], file_values[name], f'{path}: {node}')
+    values = {node: load_yaml_params(files, node, specs) for node, specs in NODES.items()}
+    for text in overrides:
+        node, name, value = _parse_override(text)
+        spec = {s.name: s for s in NODES[node]}.get(name)
+        if spec is None:
+            raise ConfigError(f'-p {text}: {node} has no parameter {name!r}')
+        values[node][name] = _checked(spec, value, f'-p {text}')
+    for node, specs in NODES.items():
+        for s in specs:
+            values[node][s.name] = check_value(s, values[node][s.name])
+    return values
+
+
+def _stamp(t):
+    """t (s) as the ROS stamp the node publishes (integer ns) and as read back (s)."""
+    ns = int(round(t * 1e9))
+    return ns, ns // 1_000_000_000 + (ns % 1_000_000_000) * 1e-9
+
+
+def _build(values):
+    built = {}
+    for node, build in (('plant_sim', plant_from_params), ('setpoint', setpoint_from_params),
+                        ('depth_controller', controller_from_params)):
+        try:
+            built[node] = build(dict(values[node]))
+        except ConfigError as e:
+            raise ConfigError(f'{node}: {e}') from None
+    return built
+
+
+def simulate(values, duration=None):
+    """Run the closed loop from ``load_parameters`` values; returns ({column: array}, info)."""
+    built = _build(values)
+    p, sp, cp = values['plant_sim'], values['setpoint'], values['depth_controller']
+    model, actuator, disturbance, noise, x0 = built['plant_sim']
+    cfg, settings = built['depth_controller']
+    duration = p['sim.duration'] if duration is None else float(duration)
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ConfigError('plant_sim: sim.duration: 0 runs for ever: give --duration')
+    publish = p['sim.publish_rate_hz']
+    period = 1.0 / publish
+    rate = publish if p['sim.clock_mode'] == 'sim' else p['sim.rate_hz']
+    substeps = max(1, int(round(rate / publish)))
+    plant = plant_for(model, period / substeps, actuator, disturbance, noise, x0)
+    generator = SetpointGenerator(built['setpoint'])
+    t_origin = sp['time_origin'] if sp['time_origin'] >= 0.0 else None
+    with_rate = bool(sp['publish_rate'])
+    autopilot = Autopilot(cfg, settings, 1.0 / cp['rate_hz'])
+    # Wall clock of the controller's watchdog: zero time per answered step; a rejected state
+    # costs the wait until the watchdog (or the plant's lockstep timeout) acts.
+    wall = 0.0
+    watchdog_first = settings.watchdog_timeout < p['sim.lockstep_timeout']
+    command = 0.0   # what the plant holds
+    rows = []
+    while True:
+        m = plant.measure()
+        t = plant.t
+        _, stamp = _stamp(t)
+        if t_origin is None:
+            t_origin = stamp
+        z_sp, z_sp_rate, _ = generator.sample(stamp - t_origin)
+        z_sp_rate = z_sp_rate if with_rate else 0.0
+        autopilot.on_setpoint(float(z_sp), z_sp_rate if with_rate else None, wall)
+        reason = autopilot.on_state(stamp, float(m.depth), float(m.depth_rate), float(m.pitch),
+                                    float(m.pitch_rate), wall, None, float(m.speed))
+        if reason and watchdog_first:
+            wall += settings.watchdog_timeout + 1e-3
+        if not reason or watchdog_first:
+            r = autopilot.step(wall)
+            command, status, out = r.delta_s, r.status, r.loop
+        else:
+            wall += 4.0 * p['sim.lockstep_timeout']
+            status, out = -1, autopilot.ctrl.last
+        rows.append((t, z_sp, z_sp_rate, m.depth, plant.state[1], m.depth_rate, m.pitch,
+                     plant.state[2], m.pitch_rate, m.speed, command, plant.delta_s,
+                     out.pitch_reference, out.feedforward_pitch, out.fuzzy_output,
+                     out.lead_output, out.reference_depth, out.reference_rate,
+                     out.depth_estimate, out.depth_rate_estimate, out.heave_estimate, out.speed,
+                     status, float(bool(reason))))
+        if t >= duration - 1e-9:
+            break
+        for _ in range(substeps):
+            plant.step(command)
+    arr = np.array(rows, dtype=float)
+    series = {c: arr[:, i].copy() for i, c in enumerate(COLUMNS)}
+    info = {'model': model.name, 'mode': cfg.mode, 'duration': duration,
+            'control_rate_hz': cp['rate_hz'], 'state_rate_hz': publish, 'substeps': substeps,
+            'rejected_state': autopilot.rejected_state, 'clamped_setpoint':
+            autopilot.clamped_setpoint, 'stale_events': autopilot.stale_events,
+            'delta_limit': cfg.delta_limit, 'initial_depth': x0[1],
+            'setpoint': built['setpoint'], 'disturbance': disturbance}
+    return series, info
+
+
+def run_metrics(series, info, window=60.0):
+    """Metrics of one run (JSON-ready): actuator activity (first command's jump included),
+    error integrals, the last-window peak-to-peak of true depth and delta_s (limit cycles),
+    and, as the profile calls for, step (settling that holds to the end), sinusoid and heave
+    numbers. NaN (not settled, no data) becomes null."""
+    t, z, zsp = series['t'], series['depth_true'], series['depth_setpoint']
+    e = zsp - z
+    act = actuator_activity(t, series['delta_s'], info['delta_limit'])
+    d_rate = np.diff(np.concatenate([[0.0], series['delta_s']]))
+    m = {'model': info['model'], 'mode': info['mode'], 'duration': info['duration'],
+         'samples': len(t), 'max_abs_delta_s': act['max_abs'],
+         'max_abs_delta_s_rate': act['max_rate'], 'rms_delta_s_rate': act['rms_rate'],
+         'delta_s_total_variation_per_s': float(np.sum(np.abs(d_rate)) / max(t[-1] - t[0],
+                                                                              1e-9)),
+         'saturated_fraction': act['saturated'],
+         'iae': float(np.trapezoid(np.abs(e), t)), 'rms_error': float(np.sqrt(np.mean(e ** 2))),
+         'depth_peak_to_peak_last': peak_to_peak(t, z, window),
+         'delta_s_peak_to_peak_last': peak_to_peak(t, series['delta_s'], window),
+         'window': window, 'rejected_state': info['rejected_state'],
+         'clamped_setpoint': info['clamped_setpoint'], 'stale_events': info['stale_events']}
+    sp, d = info['setpoint'], info['disturbance']
+    z0 = info['initial_depth']
+    if sp.profile == 'sinusoid':
+        k = t >= t[0] + sp.sine_period
+        m['sinusoid_rms_error'] = float(np.sqrt(np.mean(e[k] ** 2))) if k.any() else None
+    else:
+        zf = sp.step_depths[-1] if sp.step_depths else sp.initial_depth
+        if abs(zf - z0) > 1e-9:
+            k = t >= sp.step_times[-1] if len(sp.step_depths) > 1 else np.ones(len(t), bool)
+            m['overshoot_pct'] = overshoot_pct(z[k], z0, zf)
+            m['settling_time_2pct'] = settling_time(t, z, z0, zf, 0.02 * abs(zf - z0))
+        m['final_error'] = float(zf - z[-1])
+    if d.heave_rate != 0.0:
+        after = t >= d.heave_rate_start
+        late = t >= d.heave_rate_start + window
+        m['heave_peak_deviation'] = float(np.max(np.abs(e[after]))) if after.any() else None
+        m['heave_mean_offset_late'] = float(np.mean(-e[late])) if late.any() else None
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in m.items()}
+
+
+def write_csv(path, series):
+    with open(path, 'w', newline='') as f:
+        w = csv.writer(f)
+        w.writerow(COLUMNS)
+        for row in zip(*(series[c] for c in COLUMNS)):
+            w.writerow([repr(float(v)) for v in row])
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    p = argparse.ArgumentParser(
+        prog='simulate', description='Closed loop of plant_sim, setpoint and depth_controller '
+        'in one process, from the parameter files of the nodes (what their lockstep run does).')
+    p.add_argument('--params-file', action='append', default=[], metavar='FILE',
+                   help='ROS parameter file, as the nodes take it (repeat: later ones win)')
+    p.add_argument('-p', dest='overrides', action='append', default=[],
+                   metavar='NODE:NAME:=VALUE', help='one parameter of one node')
+    p.add_argument('--out', help='CSV of the run (one row per state stamp)')
+    p.add_argument('--duration', type=float, help='s; overrides plant_sim sim.duration')
+    args = p.parse_args(argv)
+    try:
+        values = load_parameters(args.params_file, args.overrides)
+        series, info = simulate(values, args.duration)
+    except ConfigError as e:
+        print(f'simulate: bad parameter: {e}', file=sys.stderr)
+        return 2
+    if args.out:
+        write_csv(args.out, series)
+    print(json.dumps(run_metrics(series, info), indent=1))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
