@@ -23,6 +23,7 @@ setup(
             'report = auv_plant_sim.studies.report:main',
             'paper_experiment = auv_plant_sim.studies.experiment:main',
             'simulate = auv_plant_sim.studies.simulate:main',
+            'acceptance = auv_plant_sim.studies.acceptance_report:main',
         ],
     },
 )
