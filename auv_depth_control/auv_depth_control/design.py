@@ -25,7 +25,8 @@ with the actuator lag, the hold's delay and an equivalent delay for the rate lim
 controller's high-frequency gain is bounded too (noise). scipy's differential evolution, fixed
 seed: deterministic.
 
-    loop_design [--preset table1] [--tau 0.1] [--rate-limit 0.5] [--rate 50]
+    loop_design [--tau 0.1] [--rate-limit 0.5] [--rate 50] [--design [--preset table1]]
+                [--out docs/margins.md]
 """
 
 import argparse
@@ -40,7 +41,8 @@ from auv_depth_control.model import model_from_preset, PRESETS
 from auv_depth_control.pid import PidGains
 
 __all__ = ['Margins', 'LoopMargins', 'margins', 'loop_margins', 'config_margins',
-           'rate_limiter_df', 'design', 'DesignResult', 'robust_models', 'main']
+           'rate_limiter_df', 'design', 'DesignResult', 'robust_models', 'SHIPPED',
+           'shipped_config', 'main']
 
 W = np.logspace(-3, 2.5, 6000)
 
@@ -286,42 +288,80 @@ def _fmt(m):
             f'DM {m.delay_margin_s:6.3f} s  wc {m.crossover:6.3f} rad/s  Ms {m.ms:5.2f}')
 
 
+# Every shipped configuration: (label, parameter files over the schema defaults, mode, the
+# plant preset it is meant for). zn_table1.yaml holds the gains of paper.yaml (paper pid).
+SHIPPED = (
+    ('paper fuzzy_lead', ('paper.yaml',), 'fuzzy_lead', 'table1'),
+    ('paper fuzzy', ('paper.yaml',), 'fuzzy', 'table1'),
+    ('paper pid (Z-N, = zn_table1)', ('paper.yaml',), 'pid', 'table1'),
+    ('beyond_paper fuzzy_lead', ('paper.yaml', 'beyond_paper.yaml'), 'fuzzy_lead', 'table1'),
+    ('zn_paper_eq6 pid', ('paper.yaml', 'zn_paper_eq6.yaml'), 'pid', 'paper_eq6'),
+    ('zn_paper_eq8_9 pid', ('paper.yaml', 'zn_paper_eq8_9.yaml'), 'pid', 'paper_eq8_9'),
+    ('vehicle pid (default)', ('autopilot.yaml',), 'pid', 'table1'),
+    ('vehicle fuzzy', ('autopilot.yaml',), 'fuzzy', 'table1'),
+    ('vehicle pid', ('autopilot.yaml',), 'pid', 'paper_eq8_9'),
+    ('vehicle fuzzy', ('autopilot.yaml',), 'fuzzy', 'paper_eq8_9'),
+)
+
+
+def shipped_config(files, mode):
+    """The DualLoopConfig of shipped parameter files (config/), in order, with ``mode``."""
+    from auv_depth_control.parameters.controller import controller_from_params, CONTROLLER_PARAMS
+    from auv_depth_control.parameters.files import find_config
+    from auv_depth_control.parameters.schema import load_yaml_params
+    p = load_yaml_params([find_config(f) for f in files], 'depth_controller', CONTROLLER_PARAMS)
+    p['mode'] = mode
+    return controller_from_params(p)[0]
+
+
 def main(argv=None):
-    p = argparse.ArgumentParser(description='Loop design with margins (both loops).')
-    p.add_argument('--preset', default='table1', choices=sorted(PRESETS))
+    p = argparse.ArgumentParser(prog='loop_design',
+                                description='Margins of both loops of every shipped '
+                                'configuration; with --design, the numeric design.')
+    p.add_argument('--preset', default='table1', choices=sorted(PRESETS),
+                   help='plant of the --design run')
     p.add_argument('--tau', type=float, default=0.1, help='actuator lag, s')
     p.add_argument('--rate-limit', type=float, default=0.5, help='actuator rate limit, rad/s')
     p.add_argument('--rate', type=float, default=50.0, help='control rate, Hz')
     p.add_argument('--design', action='store_true', help='run the numeric design too')
+    p.add_argument('--out', help='also write the output here (e.g. docs/margins.md)')
     args = p.parse_args(argv)
-    from auv_depth_control.parameters.controller import (
-        default_controller_config,
-        paper_controller_config,
-    )
-    model = model_from_preset(args.preset)
     dt = 1.0 / args.rate
-    confs = [('paper fuzzy_lead', paper_controller_config(mode='fuzzy_lead')),
-             ('paper fuzzy', paper_controller_config(mode='fuzzy')),
-             ('paper pid (Z-N)', paper_controller_config(mode='pid'))]
-    for mode in ('pid', 'fuzzy'):
-        confs.append((f'vehicle {mode}', default_controller_config(mode=mode)))
-    print(f'plant {args.preset}, actuator lag {args.tau} s, rate limit {args.rate_limit} '
-          f'rad/s, {args.rate} Hz (hold delay {dt / 2:.3f} s)')
-    for name, cfg in confs:
+    lines = [f'actuator lag 0 and {args.tau} s, rate limit {args.rate_limit} rad/s, '
+             f'{args.rate} Hz (hold delay {dt / 2:.3f} s); each configuration on the plant '
+             'preset it is meant for (vehicle: also paper_eq8_9)']
+    for name, files, mode, preset in SHIPPED:
+        cfg = shipped_config(files, mode)
+        model = model_from_preset(preset)
+        lines.append(f'{name} on {preset} ({" + ".join(files)}, mode {mode})')
         for tau in (0.0, args.tau):
             lm = loop_margins(cfg, model, tau, dt, args.rate_limit)
-            print(f'{name:18s} tau={tau:4.2f}  inner: {_fmt(lm.inner)}')
-            print(f'{"":18s}            outer: {_fmt(lm.outer)}')
-            print(f'{"":18s}            rate limit: a delta_s swing of '
-                  f'{lm.rate_limit_amplitude:.3g} rad at the inner crossover eats the PM')
+            lines.append(f'  tau={tau:4.2f}  inner: {_fmt(lm.inner)}')
+            lines.append(f'             outer: {_fmt(lm.outer)}')
+            lines.append(f'             rate limit: a delta_s swing of '
+                         f'{lm.rate_limit_amplitude:.3g} rad at the inner crossover eats the PM')
+    for line in lines:
+        print(line)
     if args.design:
+        model = model_from_preset(args.preset)
         r = design(model, args.tau, dt, args.rate_limit)
-        print('design (worst case over the robustness set):')
+        out = [f'design on {args.preset} (worst case over the robustness set):']
         for loop, g in (('inner_pid', r.inner), ('outer_pid', r.outer)):
-            print(f'  {loop}: kp {g.kp:.4g} ki {g.ki:.4g} kd {g.kd:.4g} '
-                  f'derivative_filter {g.derivative_filter:.4g}')
-        print(f'  inner worst: {_fmt(r.worst_inner)}')
-        print(f'  outer worst: {_fmt(r.worst_outer)}')
+            out.append(f'  {loop}: kp {g.kp:.4g} ki {g.ki:.4g} kd {g.kd:.4g} '
+                       f'derivative_filter {g.derivative_filter:.4g}')
+        out.append(f'  inner worst: {_fmt(r.worst_inner)}')
+        out.append(f'  outer worst: {_fmt(r.worst_outer)}')
+        for line in out:
+            print(line)
+        lines += out
+    if args.out:
+        with open(args.out, 'w') as f:
+            f.write('# Loop margins of the shipped configurations\n\n'
+                    'Generated by `loop_design --out docs/margins.md` '
+                    '(auv_depth_control.design). PM phase margin, GM gain margin, DM delay '
+                    'margin, wc crossover, Ms maximum sensitivity; inner = pitch loop, outer = '
+                    'depth loop around the closed inner loop (fuzzy modes: the small-signal '
+                    'slopes of the map).\n\n```\n' + '\n'.join(lines) + '\n```\n')
     return 0
 
 

@@ -33,6 +33,7 @@ import sys
 import time
 
 import numpy as np
+import yaml
 
 from auv_depth_control.parameters.files import find_config
 from auv_depth_control.parameters.schema import check_value
@@ -78,11 +79,18 @@ def _case(z0, z1, duration, seed, sinusoid=False, **plant):
     return {'plant_sim': pl, 'setpoint': sp}
 
 
+# Extra controller parameters of the vehicle configuration (``acceptance -p``, for proposals);
+# set by ``report`` before the jobs are built, empty otherwise.
+_VEHICLE_OVERRIDES = {}
+
+
 def _job(controller, preset, case, **plant_extra):
     ov = {node: dict(v) for node, v in case.items()}
     ov['plant_sim']['model.preset'] = preset
     ov['plant_sim'].update(plant_extra)
     ov['depth_controller'] = {'mode': CONTROLLERS[controller][1]}
+    if controller.startswith('vehicle'):
+        ov['depth_controller'].update(_VEHICLE_OVERRIDES)
     return (tuple(_files(controller, preset)), ov)
 
 
@@ -279,9 +287,13 @@ def _run_all(jobs, n_jobs):
 
 
 def report(seed=1, n_jobs=2, robustness=True, presets=('table1', 'paper_eq8_9'),
-           controllers=tuple(CONTROLLERS)):
-    """The markdown report and whether the vehicle default (pid) passes every criterion."""
+           controllers=tuple(CONTROLLERS), vehicle_overrides=None):
+    """The markdown report and whether the vehicle default (pid) passes every criterion.
+    ``vehicle_overrides``: {name: value} of depth_controller parameters put on the vehicle
+    configuration (a proposal; the report then says so)."""
     t0 = time.monotonic()
+    _VEHICLE_OVERRIDES.clear()
+    _VEHICLE_OVERRIDES.update(vehicle_overrides or {})
     jobs = {}
     for preset in presets:
         for c in controllers:
@@ -303,7 +315,9 @@ def report(seed=1, n_jobs=2, robustness=True, presets=('table1', 'paper_eq8_9'),
              'presets other than table1). Targets are upper limits; settling means inside '
              'the band until the end of the run ("not settled" otherwise).', '',
              f'{len(runs)} runs in {wall:.0f} s wall ({n_jobs} process(es)); base seed {seed}. '
-             'The commands below run with `ros2 run auv_plant_sim simulate ...` or '
+             + (f'**Proposal, not the shipped configuration**: the vehicle controllers run with '
+                f'{_VEHICLE_OVERRIDES}. ' if _VEHICLE_OVERRIDES else '')
+             + 'The commands below run with `ros2 run auv_plant_sim simulate ...` or '
              '`python -m auv_plant_sim.studies.simulate ...` from the repository root.', '']
     ok_default = True
     for preset in presets:
@@ -369,10 +383,25 @@ def main(argv=None):
     p.add_argument('--jobs', type=int, default=2, help='worker processes (default 2)')
     p.add_argument('--seed', type=int, default=1, help='base noise seed')
     p.add_argument('--quick', action='store_true', help='skip the robustness set')
+    p.add_argument('--controllers', nargs='+', choices=list(CONTROLLERS),
+                   default=list(CONTROLLERS), metavar='NAME',
+                   help=f'subset of: {", ".join(CONTROLLERS)}')
+    p.add_argument('--presets', nargs='+', default=['table1', 'paper_eq8_9'],
+                   help='linear presets of the issue-9 tables')
+    p.add_argument('-p', dest='overrides', action='append', default=[],
+                   metavar='NAME:=VALUE', help='a depth_controller parameter of the vehicle '
+                   'configuration, to evaluate a proposal (repeat)')
     p.add_argument('--check', action='store_true',
                    help='exit 1 unless the vehicle default (pid) meets every target')
     args = p.parse_args(argv)
-    text, ok = report(args.seed, max(1, args.jobs), not args.quick)
+    over = {}
+    for o in args.overrides:
+        name, sep, raw = o.partition(':=')
+        if not sep:
+            p.error(f'-p {o}: expected NAME:=VALUE')
+        over[name] = yaml.safe_load(raw)
+    text, ok = report(args.seed, max(1, args.jobs), not args.quick, tuple(args.presets),
+                      tuple(args.controllers), over)
     print(text)
     if args.out:
         with open(args.out, 'w') as f:
