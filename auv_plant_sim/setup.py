@@ -23,6 +23,8 @@ setup(
             'report = auv_plant_sim.studies.report:main',
             'paper_experiment = auv_plant_sim.studies.experiment:main',
             'experiment = auv_plant_sim.studies.experiment:experiment_main',
+            'simulate = auv_plant_sim.studies.simulate:main',
+            'acceptance = auv_plant_sim.studies.acceptance_report:main',
         ],
     },
 )
