@@ -117,7 +117,7 @@
     # control rate, Hz
     rate_hz: 50.0
     # limit on the pitch reference, rad
-    pitch_limit: 0.25
+    pitch_limit: 0.31
     # limit on |delta_s|, rad
     delta_limit: 0.4
     # limit on the delta_s rate, rad/s (0 = off)
@@ -206,11 +206,11 @@
     # back-calculation time constant, s (0 = sqrt(Ti Td) or Ti)
     outer_pid.tracking_time: 0.0
     # pitch PID proportional gain
-    inner_pid.kp: 2.58
+    inner_pid.kp: 1.806
     # pitch PID integral gain, per s
-    inner_pid.ki: 2.48
+    inner_pid.ki: 1.736
     # pitch PID derivative gain, s
-    inner_pid.kd: 2.86
+    inner_pid.kd: 2.002
     # pitch PID derivative filter time constant, s
     inner_pid.derivative_filter: 0.05
     # none | clamp | back_calculation
@@ -222,7 +222,7 @@
     # U for the feed-forward (and the design speed of the scheduled gains), m/s
     feedforward.speed: 3.0
     # T of the reference-acceleration term, s
-    feedforward.lead_time: 0.5
+    feedforward.lead_time: 0.7
     # add the observer's heave estimate w / U to the pitch feed-forward (needs observer.enabled)
     heave_feedforward: true
     # use the measured forward speed (state.speed) in the feed-forward, observer and reference, and
@@ -231,7 +231,7 @@
     # floor of the measured speed used by the scheduling, m/s
     min_speed: 0.5
     # the outer loop integrates only while |e| < this, m (0 = always)
-    integral_band: 1.0
+    integral_band: 0.5
     # shape the depth target with the reference model (rate and acceleration limits); off = follow
     # the setpoint as given
     reference.enabled: true
@@ -259,7 +259,7 @@
     # unmodelled depth motion, m/s/sqrt(Hz)
     observer.depth_process_noise: 0.01
     # random walk of the heave disturbance, m/s/sqrt(s)
-    observer.heave_process_noise: 0.004
+    observer.heave_process_noise: 0.006
     # std of the heave estimate after a reset, m/s
     observer.heave_initial_std: 0.1
     # state or setpoint older than this is stale, s

@@ -563,6 +563,11 @@ class RemusPlant:
         zdot = -u * math.sin(theta) + w * math.cos(theta) + heave
         if z <= 0.0 and zdot < 0.0:
             zdot = 0.0
+        # Pitch and pitch-rate noise after the depth draw, as in DepthPlanePlant.
+        if n.pitch_std > 0.0:
+            theta += n.pitch_std * float(self._rng.standard_normal())
+        if n.pitch_rate_std > 0.0:
+            q += n.pitch_rate_std * float(self._rng.standard_normal())
         return RemusMeasurement(t=t, depth=depth, depth_rate=zdot, pitch=theta, pitch_rate=q,
                                 speed=u, heave=w)
 

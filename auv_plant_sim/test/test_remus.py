@@ -496,3 +496,20 @@ def test_non_finite_command_is_held():
     plant.step(float('nan'))
     assert plant.delta_s == 0.05
     assert all(math.isfinite(v) for v in plant.full_state)
+
+
+def test_pitch_and_pitch_rate_noise_reach_the_measurement():
+    """noise.pitch_std and pitch_rate_std act on the REMUS plant as on the linear one: the
+    measured pitch and rate scatter around the true ones with the given std (4000 samples:
+    the sample std is within 5 % of the true one with overwhelming probability)."""
+    model = RemusModel(speed=1.5)
+    plant = RemusPlant(model, 0.02, noise=NoiseConfig(pitch_std=0.01, pitch_rate_std=0.02,
+                                                      seed=3), x0=(0.0, 10.0, 0.0))
+    dp, dq = [], []
+    for _ in range(4000):
+        m = plant.measure()
+        q, _, theta = plant.state
+        dp.append(m.pitch - theta)
+        dq.append(m.pitch_rate - q)
+    assert np.std(dp) == pytest.approx(0.01, rel=0.05)
+    assert np.std(dq) == pytest.approx(0.02, rel=0.05)

@@ -20,13 +20,14 @@ from auv_depth_control.reference import ReferenceConfig
 __all__ = ['CONTROLLER_PARAMS', 'NODE_PARAMS', 'NodeSettings', 'controller_from_params',
            'default_controller_config', 'paper_controller_config']
 
-# The vehicle configuration's loop gains (the defaults). Inner PID from
-# ``loop_design --design`` on table1 (rate_limit=0, max_hf_gain=60; worst case over the
-# robustness set: PM 50 deg, GM 23 dB, Ms 1.21 with the 0.1 s lag and the hold), rounded; outer
-# PD(+I) set below what that design returned and checked with ``loop_margins`` and the
-# acceptance runs. The paper's Ziegler-Nichols gains (zn_tune --preset table1) are in
-# config/paper.yaml.
-_INNER = dict(kp=2.58, ki=2.48, kd=2.86, derivative_filter=0.05)
+# The vehicle configuration's loop gains (the defaults). Inner PID: 0.7 x what
+# ``loop_design --design`` gives on table1 (rate_limit=0, max_hf_gain=60: kp 2.58, ki 2.48,
+# kd 2.86), so that the same gains also hold the REMUS 100 at 2.5 m/s, where the fin moment is
+# 11 times table1's and the stern plane's rate limit would otherwise limit-cycle
+# (docs/acceptance_findings.md); outer PD(+I) set below what that design returned and checked
+# with ``loop_margins`` and the acceptance runs. The paper's Ziegler-Nichols gains (zn_tune
+# --preset table1) are in config/paper.yaml.
+_INNER = dict(kp=1.806, ki=1.736, kd=2.002, derivative_filter=0.05)
 _OUTER = dict(kp=0.15, ki=0.01, kd=0.3, derivative_filter=0.0)
 
 
@@ -60,7 +61,7 @@ def _fuzzy_var_specs(var, unit):
 CONTROLLER_PARAMS = (
     ParamSpec('mode', 'pid', 'outer loop: ' + ' | '.join(MODES), choices=MODES),
     ParamSpec('rate_hz', 50.0, 'control rate, Hz', 1.0, 1000.0, read_only=True),
-    ParamSpec('pitch_limit', 0.25, 'limit on the pitch reference, rad', 0.01, 1.5),
+    ParamSpec('pitch_limit', 0.31, 'limit on the pitch reference, rad', 0.01, 1.5),
     ParamSpec('delta_limit', 0.4, 'limit on |delta_s|, rad', 0.01, 1.5),
     ParamSpec('delta_rate_limit', 0.5, 'limit on the delta_s rate, rad/s (0 = off)', 0.0, INF),
     ParamSpec('bumpless_time', 2.0, 'decay time of the bumpless-transfer offset, s', 0.01, INF),
@@ -89,7 +90,7 @@ CONTROLLER_PARAMS = (
     ParamSpec('feedforward.enabled', True, 'add theta_ff = -(z_ref_rate + T z_ref_accel) / U'),
     ParamSpec('feedforward.speed', 3.0, 'U for the feed-forward (and the design speed of the '
               'scheduled gains), m/s', 1e-3, INF),
-    ParamSpec('feedforward.lead_time', 0.5, 'T of the reference-acceleration term, s',
+    ParamSpec('feedforward.lead_time', 0.7, 'T of the reference-acceleration term, s',
               0.0, 100.0),
     ParamSpec('heave_feedforward', True, "add the observer's heave estimate w / U to the pitch "
               'feed-forward (needs observer.enabled)'),
@@ -97,7 +98,7 @@ CONTROLLER_PARAMS = (
               'feed-forward, observer and reference, and scale the outer loop by U_design / U'),
     ParamSpec('min_speed', 0.5, 'floor of the measured speed used by the scheduling, m/s',
               1e-3, 100.0),
-    ParamSpec('integral_band', 1.0, 'the outer loop integrates only while |e| < this, m '
+    ParamSpec('integral_band', 0.5, 'the outer loop integrates only while |e| < this, m '
               '(0 = always)', 0.0, INF),
     ParamSpec('reference.enabled', True, 'shape the depth target with the reference model '
               '(rate and acceleration limits); off = follow the setpoint as given'),
@@ -120,7 +121,7 @@ CONTROLLER_PARAMS = (
               'navigation system measures it)'),
     ParamSpec('observer.depth_process_noise', 0.01, 'unmodelled depth motion, m/s/sqrt(Hz)',
               0.0, 10.0),
-    ParamSpec('observer.heave_process_noise', 0.004, 'random walk of the heave disturbance, '
+    ParamSpec('observer.heave_process_noise', 0.006, 'random walk of the heave disturbance, '
               'm/s/sqrt(s)', 0.0, 10.0),
     ParamSpec('observer.heave_initial_std', 0.1, 'std of the heave estimate after a reset, m/s',
               0.0, 10.0),

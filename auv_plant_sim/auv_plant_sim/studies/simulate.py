@@ -18,7 +18,7 @@ step for step (test/test_simulate.py shows it equal to a lockstep run of the thr
   mode; ``sim.rate_hz / sim.publish_rate_hz`` in wall-clock mode), its state published at
   t_k = k / publish_rate, stamped to the nanosecond;
 - the ``SetpointGenerator`` sampled at each stamp minus ``time_origin`` (``trigger: clock``),
-  its depth rate passed on only when ``publish_rate`` is true;
+  its depth rate passed on only when ``publish_depth_rate`` is true;
 - the controller node's ``Autopilot`` (input checks, clamping, depth-envelope failsafe, the
   dual loop) stepped once per state with the measured speed; a rejected state gets no answer,
   as in the node, whose watchdog then sends the failsafe command after ``watchdog.timeout``
@@ -192,7 +192,7 @@ def simulate(values, duration=None):
     plant = plant_for(model, period / substeps, actuator, disturbance, noise, x0)
     generator = SetpointGenerator(built['setpoint'])
     t_origin = sp['time_origin'] if sp['time_origin'] >= 0.0 else None
-    with_rate = bool(sp['publish_rate'])
+    with_rate = bool(sp['publish_depth_rate'])
     autopilot = Autopilot(cfg, settings, 1.0 / cp['rate_hz'])
     # Wall clock of the controller's watchdog: zero time per answered step; a rejected state
     # costs the wait until the watchdog (or the plant's lockstep timeout) acts.
