@@ -141,7 +141,8 @@ class _Walker(ast.NodeTransformer):
     def __init__(self, target=None):
         self.target = target      # (node number, variant) to apply, or None to list
         self.count = -1
-        self.found = []           # (node number, variant, kind, node, mutated node)
+        self.found = []           # (node number, variant, kind, node, mutated node, lines)
+        self.lines = ()           # lines that coverage reports for the enclosing statement
 
     def visit(self, node):
         if (_is_docstring(node) or _is_dunder_all(node) or isinstance(
@@ -156,9 +157,22 @@ class _Walker(ast.NodeTransformer):
         if self.target is not None and self.target[0] == number:
             mutated = cands[self.target[1]][1]
             return ast.copy_location(mutated, node)
+        saved = self.lines
+        if isinstance(node, ast.stmt):
+            # Coverage reports a simple statement on its lines, a compound one on its first.
+            compound = hasattr(node, 'body')
+            first = min([node.lineno] + [d.lineno for d in getattr(node, 'decorator_list', ())])
+            self.lines = tuple(range(first, node.lineno + 1)) if compound else tuple(
+                range(node.lineno, node.end_lineno + 1))
         if self.target is None:
             for variant, (kind, mutated) in enumerate(cands):
-                self.found.append((number, variant, kind, node, mutated))
+                self.found.append((number, variant, kind, node, mutated, self.lines))
+        try:
+            return self._descend(node)
+        finally:
+            self.lines = saved
+
+    def _descend(self, node):
         if isinstance(node, ast.AnnAssign):
             if node.value is not None:
                 node.value = self.visit(node.value)
@@ -182,6 +196,7 @@ class Mutant:
     kind: str
     original: str
     mutated: str
+    lines: tuple = ()   # lines of the enclosing statement, as coverage reports them
 
     @property
     def description(self):
@@ -193,7 +208,7 @@ def enumerate_mutants(source):
     walker = _Walker()
     walker.visit(ast.parse(source))
     out = []
-    for number, variant, kind, node, mutated in walker.found:
+    for number, variant, kind, node, mutated, lines in walker.found:
         if kind == 'delete':
             mut_text = 'pass'
         elif kind == 'negate' and not isinstance(node, ast.IfExp):
@@ -202,7 +217,7 @@ def enumerate_mutants(source):
         else:
             mut_text = _text(mutated)
         out.append(Mutant(number, variant, node.lineno, getattr(node, 'end_lineno', node.lineno)
-                          or node.lineno, kind, _text(node), mut_text))
+                          or node.lineno, kind, _text(node), mut_text, lines))
     return sorted(out, key=lambda m: (m.line, m.number, m.variant))
 
 
@@ -432,7 +447,7 @@ def run_target(target, args, equivalents):
         def one(m):
             if (m.line, m.description) in eq:
                 return m, 'equivalent', 0.0
-            if covered is not None and not covered.intersection(range(m.line, m.end_line + 1)):
+            if covered is not None and not covered.intersection(m.lines):
                 return m, 'not covered', 0.0
             status, s = runner.run(apply_mutant(source, m), timeout=timeout)
             return m, status, s
