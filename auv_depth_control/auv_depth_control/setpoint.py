@@ -49,7 +49,11 @@ class SetpointConfig:
 
 
 class SetpointGenerator:
-    """``sample(t)`` gives (depth, depth_rate, clamped) for increasing times t."""
+    """``sample(t)`` gives (depth, depth_rate, clamped) for increasing times t.
+
+    With ``max_rate`` a step profile starts at ``initial_depth`` on the first sample, whatever
+    the step times, and every step (one at t = 0 included) becomes a ramp of slope max_rate.
+    """
 
     def __init__(self, config: SetpointConfig):
         self.config = config
@@ -72,6 +76,10 @@ class SetpointGenerator:
     def sample(self, t):
         c = self.config
         z, rate = self.raw(t)
+        if c.max_rate > 0.0 and self._t is None and c.profile == 'steps':
+            # The reference starts at initial_depth: a step at or before the first sample
+            # (t = 0 included) ramps from there at max_rate like any later step.
+            self._t, self._z = t, c.initial_depth
         if c.max_rate > 0.0 and self._t is not None and t >= self._t:
             step = c.max_rate * (t - self._t)
             lim = min(max(z, self._z - step), self._z + step)
