@@ -337,23 +337,37 @@ def envelope_centroid(output_sets, strengths):
                 pts.add(x0 + (h - y0) / (y1 - y0) * (x1 - x0))
     pts = sorted(pts)
 
-    def g(k, x):
+    def g(k, x, side):
+        """min(h_k, mu_k) just left (side < 0) or right (side > 0) of x: a set whose support
+        starts or ends with a vertical edge (a == b or c == d) jumps there."""
         mf, h = active[k]
+        if (side < 0 and x <= mf.xs[0]) or (side > 0 and x >= mf.xs[-1]):
+            return 0.0
         return min(h, _poly_eval(mf.xs, mf.ys, x))
 
     # Add crossings between every pair of clipped sets inside each elementary interval.
+    n = len(active)
     extra = []
     for x0, x1 in zip(pts[:-1], pts[1:]):
-        vals0 = [g(k, x0) for k in range(len(active))]
-        vals1 = [g(k, x1) for k in range(len(active))]
-        for i in range(len(active)):
-            for j in range(i + 1, len(active)):
+        vals0 = [g(k, x0, 1) for k in range(n)]
+        vals1 = [g(k, x1, -1) for k in range(n)]
+        for i in range(n):
+            for j in range(i + 1, n):
                 d0, d1 = vals0[i] - vals0[j], vals1[i] - vals1[j]
                 if d0 * d1 < 0.0:
                     extra.append(x0 + d0 / (d0 - d1) * (x1 - x0))
-    pts = sorted(set(pts).union(extra))
-    ys = [max(g(k, x) for k in range(len(active))) for x in pts]
-    return _clip_poly(pts, ys, 1.0)
+    # The envelope as a polyline; a jump is two vertices at the same x (a segment of zero
+    # width, which carries no area).
+    xs, ys = [], []
+    for x in sorted(set(pts).union(extra)):
+        left = max(g(k, x, -1) for k in range(n))
+        right = max(g(k, x, 1) for k in range(n))
+        xs.append(x)
+        ys.append(left)
+        if right != left:
+            xs.append(x)
+            ys.append(right)
+    return _clip_poly(xs, ys, 1.0)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,222 @@
+"""The fuzzy controller's two exact integrations agree on every set shape (auv_depth_control.fuzzy).
+
+Families: fast path against envelope (random output partitions with triangles, right-angled
+triangles, trapezoids and shoulders, random rule tables, random inputs: the fast closed form,
+the general envelope method and the vectorized path give the same centroid), both against a
+numeric integral (a dense trapezoid-rule centroid of max_k min(h_k, mu_k), independent of the
+module's integration, 1e-6), path choice (no triple overlap: fast; triple overlap: envelope).
+
+Every breakpoint lies on a multiple of 1/64 of the universe [-1, 1], so coincident points
+(vertical edges, plateaus of zero width, supports that touch) come up often.
+"""
+
+import numpy as np
+from numpy.testing import assert_allclose
+import pytest
+
+from hypothesis import given, settings, strategies as st
+
+from auv_depth_control.fuzzy import (FuzzyVariable, MamdaniController, PAPER_FUZZY,
+                                     envelope_centroid)
+
+EXACT = 1e-12
+GRID = 64                    # breakpoints on multiples of 1 / GRID
+SETTINGS = settings(max_examples=120, deadline=None, derandomize=True, database=None)
+
+
+def _q(k):
+    return k / GRID
+
+
+@st.composite
+def chain(draw):
+    """(kinds, points) of 2..6 output sets on [-1, 1], no point inside three supports.
+
+    Set k's support [s_k, e_k] has s_k in [t_k, t_k+1) and e_k in (t_k+1, t_k+2] for strictly
+    increasing t, so only neighbours overlap. The first set may be a left shoulder and the last
+    a right shoulder; the others are triangles (peak anywhere in the support, ends included)
+    or trapezoids.
+    """
+    n = draw(st.integers(2, 6))
+    t = sorted(draw(st.sets(st.integers(-GRID, GRID), min_size=n + 2, max_size=n + 2)))
+    left = draw(st.booleans())
+    right = draw(st.booleans())
+    if left:
+        t[0] = -GRID
+    if right:
+        t[-1] = GRID
+    kinds, points = [], []
+    for k in range(n):
+        s = t[k] if (left and k == 0) else draw(st.integers(t[k], t[k + 1] - 1))
+        e = t[k + 2] if (right and k == n - 1) else draw(st.integers(t[k + 1] + 1, t[k + 2]))
+        if left and k == 0:
+            kinds.append('left_shoulder')
+            points += [_q(draw(st.integers(s, e - 1))), _q(e)]
+        elif right and k == n - 1:
+            kinds.append('right_shoulder')
+            points += [_q(s), _q(draw(st.integers(s + 1, e)))]
+        elif draw(st.booleans()):
+            kinds.append('triangle')
+            points += [_q(s), _q(draw(st.integers(s, e))), _q(e)]
+        else:
+            b, c = sorted(draw(st.lists(st.integers(s, e), min_size=2, max_size=2)))
+            kinds.append('trapezoid')
+            points += [_q(s), _q(b), _q(c), _q(e)]
+    return kinds, points
+
+
+@st.composite
+def any_sets(draw):
+    """(kinds, points) of 2..5 output sets of any shape anywhere (triple overlaps allowed)."""
+    kinds, points = [], []
+    for _ in range(draw(st.integers(2, 5))):
+        kind = draw(st.sampled_from(['triangle', 'trapezoid', 'left_shoulder',
+                                     'right_shoulder']))
+        if kind == 'left_shoulder':
+            d = draw(st.integers(-GRID + 1, GRID))
+            p = [draw(st.integers(-GRID, d)), d]
+        elif kind == 'right_shoulder':
+            a = draw(st.integers(-GRID, GRID - 1))
+            p = [a, draw(st.integers(a, GRID))]
+        else:
+            a = draw(st.integers(-GRID, GRID - 1))
+            d = draw(st.integers(a + 1, GRID))
+            inner = sorted(draw(st.lists(st.integers(a, d), min_size=1 + (kind == 'trapezoid'),
+                                         max_size=1 + (kind == 'trapezoid'))))
+            p = [a, *inner, d]
+        kinds.append(kind)
+        points += [_q(v) for v in p]
+    return kinds, points
+
+
+def _output(kinds, points):
+    labels = [f'S{k}' for k in range(len(kinds))]
+    return FuzzyVariable('u', [-1.0, 1.0], labels, kinds, points, require_cover=False)
+
+
+def _controller(out, table):
+    """The paper's e and de partitions with a 5 x 5 rule table of output set indices."""
+    e, de = PAPER_FUZZY['e'], PAPER_FUZZY['de']
+    v1 = FuzzyVariable('e', e['universe'], e['labels'], e['types'], e['points'])
+    v2 = FuzzyVariable('de', de['universe'], de['labels'], de['types'], de['points'])
+    rules = [[out.labels[table[5 * i + j]] for j in range(5)] for i in range(5)]
+    return MamdaniController(v1, v2, out, rules)
+
+
+def _numeric_centroid(out, strengths):
+    """Midpoint-rule centroid of max_k min(h_k, mu_k) on 2^16 cells of [-1, 1].
+
+    The cells' edges include every breakpoint (multiples of 1 / 64), so vertical edges fall on
+    cell edges and linear pieces integrate exactly; only the cells holding a clip point or a
+    crossing carry an error, O(cell^2): about 1e-8 on the centroid.
+    """
+    n = 2 ** 16
+    x = -1.0 + (np.arange(n) + 0.5) * (2.0 / n)
+    g = np.zeros_like(x)
+    for mf, h in zip(out.sets, strengths):
+        if h > 0.0:
+            g = np.maximum(g, np.minimum(h, mf.many(x)))
+    area = g.sum()
+    return None if area == 0.0 else float((g * x).sum() / area)
+
+
+NUMERIC = 1e-6
+
+
+tables = st.lists(st.integers(0, 5), min_size=25, max_size=25)
+inputs = st.lists(st.tuples(st.floats(-4.5, 4.5), st.floats(-3.5, 3.5)), min_size=1,
+                  max_size=6)
+
+
+# --- fast path against envelope --------------------------------------------------------------
+
+@SETTINGS
+@given(sets=chain(), table=tables, xs=inputs)
+def test_fast_path_equals_envelope_on_random_tables(sets, table, xs):
+    """No triple overlap: the fast path is used, and the envelope method, the vectorized path
+    (both methods) and the scalar call give the same crisp output (1e-12)."""
+    out = _output(*sets)
+    table = [k % len(out.sets) for k in table]
+    fast = _controller(out, table)
+    assert fast._fast is True
+    slow = _controller(out, table)
+    slow._fast = False
+    x1, x2 = np.array(xs).T
+    want = np.array([slow(a, b) for a, b in zip(x1, x2)])
+    assert_allclose([fast(a, b) for a, b in zip(x1, x2)], want, rtol=0, atol=EXACT)
+    assert_allclose(fast.many(x1, x2), want, rtol=0, atol=EXACT)
+    assert_allclose(slow.many(x1, x2), want, rtol=0, atol=EXACT)
+
+
+@SETTINGS
+@given(sets=chain(), data=st.data())
+def test_fast_path_equals_envelope_for_any_strengths(sets, data):
+    """Whatever the firing strengths of the output sets (any subset, any level in (0, 1]),
+    the fast path's area and moment equal the envelope method's (1e-12)."""
+    out = _output(*sets)
+    c = _controller(out, [0] * 25)
+    n = len(out.sets)
+    h = {}
+    for k in range(n):
+        level = data.draw(st.sampled_from([0.0, 1.0, 0.5, 0.25]) | st.floats(1e-3, 1.0))
+        if level > 0.0:
+            h[k] = level
+    got = c._defuzzify(dict(h))
+    area, moment = envelope_centroid(out.sets, [h.get(k, 0.0) for k in range(n)])
+    if area <= 1e-300:
+        assert got is None
+    else:
+        assert got == pytest.approx(moment / area, abs=EXACT)
+    if h:
+        num = _numeric_centroid(out, [h.get(k, 0.0) for k in range(n)])
+        assert got == pytest.approx(num, abs=NUMERIC)
+
+
+# --- against a numeric integral --------------------------------------------------------------
+
+@SETTINGS
+@given(sets=any_sets(), data=st.data())
+def test_both_paths_match_a_numeric_centroid(sets, data):
+    """For sets of any shape and overlap, the crisp output is the centroid of the clipped,
+    aggregated sets as a dense numeric integral computes it (1e-6 on a universe of width 2)."""
+    out = _output(*sets)
+    n = len(out.sets)
+    table = data.draw(st.lists(st.integers(0, n - 1), min_size=25, max_size=25))
+    c = _controller(out, table)
+    for x1, x2 in data.draw(inputs):
+        r = c.evaluate(x1, x2)
+        strengths = [r.strengths.get(label, 0.0) for label in out.labels]
+        num = _numeric_centroid(out, strengths)
+        assert r.fired and num is not None
+        assert r.output == pytest.approx(num, abs=NUMERIC)
+        assert c.many(np.array([x1]), np.array([x2]))[0] == pytest.approx(r.output, abs=EXACT)
+
+
+# --- path choice -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize('kinds,points,fast', [
+    (['triangle', 'triangle'], [-1.0, -0.5, 0.0, 0.0, 0.5, 1.0], True),      # touch at 0
+    (['triangle'] * 3, [-1.0, -0.5, 0.1, -0.2, 0.0, 0.2, -0.1, 0.5, 1.0], False),
+    (['left_shoulder', 'trapezoid', 'right_shoulder'],
+     [-0.5, 0.0, -0.25, 0.0, 0.25, 0.5, 0.0, 0.5], True),
+    (['left_shoulder', 'trapezoid', 'right_shoulder'],
+     [-0.5, 0.1, -0.25, 0.0, 0.25, 0.5, 0.0, 0.5], False),                  # 3 at 0.05
+])
+def test_fast_path_is_chosen_exactly_without_a_triple_overlap(kinds, points, fast):
+    """The fast path is used iff no point of the universe lies inside three supports."""
+    out = _output(kinds, points)
+    assert _controller(out, [0] * 25)._fast is fast
+
+
+def test_envelope_handles_a_vertical_edge_inside_another_set():
+    """Regression: a right-angled triangle starting (mu jumps 0 -> 1) inside another set's
+    support. Exact answer by hand in units of 1/64: 1 -> 0.5 on [1, 2], then 1 -> 0 on [2, 4]:
+    area 7/4, moment 15/4, centroid 15/7 (the envelope method used to join the jump to the
+    previous vertex by a line and returned 0.03330 instead of 15/448 = 0.033482)."""
+    out = _output(['left_shoulder', 'triangle', 'triangle'],
+                  [0.0, _q(2), _q(1), _q(1), _q(3), _q(2), _q(2), _q(4)])
+    area, moment = envelope_centroid(out.sets, [0.0, 1.0, 1.0])
+    assert area == pytest.approx(1.75 / GRID, rel=1e-14)
+    assert moment / area == pytest.approx(15.0 / 448.0, rel=1e-14)
+    assert _controller(out, [0] * 25)._defuzzify({1: 1.0, 2: 1.0}) == \
+        pytest.approx(15.0 / 448.0, rel=1e-14)
