@@ -20,6 +20,7 @@ import argparse
 import ast
 import concurrent.futures
 import copy
+import dataclasses
 from dataclasses import dataclass, field
 import json
 import os
@@ -218,7 +219,14 @@ def enumerate_mutants(source):
             mut_text = _text(mutated)
         out.append(Mutant(number, variant, node.lineno, getattr(node, 'end_lineno', node.lineno)
                           or node.lineno, kind, _text(node), mut_text, lines))
-    return sorted(out, key=lambda m: (m.line, m.number, m.variant))
+    out.sort(key=lambda m: (m.line, m.number, m.variant))
+    # The same change twice on one line (two 0.0 constants, ...): number the later ones, so
+    # that each mutant has its own name in equivalent.txt.
+    seen, named = {}, []
+    for m in out:
+        n = seen[(m.line, m.description)] = seen.get((m.line, m.description), 0) + 1
+        named.append(m if n == 1 else dataclasses.replace(m, mutated=f'{m.mutated} [{n}]'))
+    return named
 
 
 def apply_mutant(source, mutant):
@@ -300,7 +308,7 @@ class _Runner:
         self.lock = threading.Lock()
         self.timeout = None
         for _ in range(jobs):
-            d = tempfile.mkdtemp(prefix='mutation-')
+            d = tempfile.mkdtemp(prefix='auv-mutation-')
             root = os.path.join(d, 'tree')
             shutil.copytree(REPO, root, ignore=COPY_IGNORE, symlinks=True)
             self.dirs.append(d)
@@ -308,10 +316,13 @@ class _Runner:
         with open(os.path.join(REPO, target.path), encoding='utf-8') as f:
             self.source = f.read()
 
-    def close(self):
+    def kill_all(self):
         with self.lock:
             for p in list(self.procs):
                 _kill(p)
+
+    def close(self):
+        self.kill_all()
         for d in self.dirs:
             shutil.rmtree(d, ignore_errors=True)
 
@@ -466,6 +477,7 @@ def run_target(target, args, equivalents):
             except KeyboardInterrupt:
                 for f in futures:
                     f.cancel()
+                runner.kill_all()   # the running mutants end now, their copies are restored
                 raise
     finally:
         runner.close()
@@ -534,6 +546,8 @@ def main(argv=None):
     p.add_argument('-v', '--verbose', action='store_true', help='print every mutant')
     args = p.parse_args(argv)
 
+    # A SIGTERM ends the run like Ctrl-C: running tests are killed, the copies removed.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     targets, defaults = load_targets(args.targets)
     if args.all:
         chosen = list(targets.values())
