@@ -62,6 +62,22 @@ def _text(node, limit=72):
     return s if len(s) <= limit else s[:limit - 3] + '...'
 
 
+def _pair(node, mutated, limit=72):
+    """(original, mutated) texts, cut to a window where they differ if they are long."""
+    o, m = ast.unparse(node).split('\n')[0], ast.unparse(mutated).split('\n')[0]
+    if len(o) <= limit and len(m) <= limit:
+        return o, m
+    p = 0
+    while p < min(len(o), len(m)) and o[p] == m[p]:
+        p += 1
+    start = max(0, p - limit // 3)
+
+    def cut(s):
+        w = s[start:start + limit]
+        return ('...' if start else '') + w + ('...' if start + limit < len(s) else '')
+    return cut(o), cut(m)
+
+
 def _is_docstring(node):
     return (isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)
             and isinstance(node.value.value, str))
@@ -211,14 +227,13 @@ def enumerate_mutants(source):
     out = []
     for number, variant, kind, node, mutated, lines in walker.found:
         if kind == 'delete':
-            mut_text = 'pass'
-        elif kind == 'negate' and not isinstance(node, ast.IfExp):
-            node, mutated = node.test, mutated.test
-            mut_text = _text(mutated)
+            orig_text, mut_text = _text(node), 'pass'
         else:
-            mut_text = _text(mutated)
+            if kind == 'negate' and not isinstance(node, ast.IfExp):
+                node, mutated = node.test, mutated.test
+            orig_text, mut_text = _pair(node, mutated)
         out.append(Mutant(number, variant, node.lineno, getattr(node, 'end_lineno', node.lineno)
-                          or node.lineno, kind, _text(node), mut_text, lines))
+                          or node.lineno, kind, orig_text, mut_text, lines))
     out.sort(key=lambda m: (m.line, m.number, m.variant))
     # The same change twice on one line (two 0.0 constants, ...): number the later ones, so
     # that each mutant has its own name in equivalent.txt.
