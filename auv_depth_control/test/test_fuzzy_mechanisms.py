@@ -4,7 +4,9 @@ Families: fast path against envelope (random output partitions with triangles, r
 triangles, trapezoids and shoulders, random rule tables, random inputs: the fast closed form,
 the general envelope method and the vectorized path give the same centroid), both against a
 numeric integral (a dense trapezoid-rule centroid of max_k min(h_k, mu_k), independent of the
-module's integration, 1e-6), path choice (no triple overlap: fast; triple overlap: envelope).
+module's integration, 1e-6), path choice (no triple overlap: fast; triple overlap: envelope), memberships (scalar,
+vectorized and scan memberships equal the documented definition of every shape), chunks,
+validation of variables.
 
 Every breakpoint lies on a multiple of 1/64 of the universe [-1, 1], so coincident points
 (vertical edges, plateaus of zero width, supports that touch) come up often.
@@ -17,7 +19,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from auv_depth_control.fuzzy import (FuzzyVariable, MamdaniController, PAPER_FUZZY,
-                                     envelope_centroid)
+                                     envelope_centroid, paper_controller)
+from auv_plant_sim.model import ConfigError
 
 EXACT = 1e-12
 GRID = 64                    # breakpoints on multiples of 1 / GRID
@@ -220,3 +223,87 @@ def test_envelope_handles_a_vertical_edge_inside_another_set():
     assert moment / area == pytest.approx(15.0 / 448.0, rel=1e-14)
     assert _controller(out, [0] * 25)._defuzzify({1: 1.0, 2: 1.0}) == \
         pytest.approx(15.0 / 448.0, rel=1e-14)
+
+
+# --- memberships -----------------------------------------------------------------------------
+
+def _ref_mu(kind, p, x, lo=-1.0, hi=1.0):
+    """Membership by the documented definition of each kind (independent of the module)."""
+    if kind == 'left_shoulder':
+        b, c = p
+        return 1.0 if x <= b else 0.0 if x >= c else (c - x) / (c - b)
+    if kind == 'right_shoulder':
+        a, b = p
+        return 1.0 if x >= b else 0.0 if x <= a else (x - a) / (b - a)
+    a, b, c, d = (p[0], p[1], p[1], p[2]) if kind == 'triangle' else p
+    if x < a or x > d:
+        return 0.0
+    if x < b:
+        return (x - a) / (b - a)
+    return 1.0 if x <= c else (d - x) / (d - c)
+
+
+@SETTINGS
+@given(sets=any_sets())
+def test_scalar_vector_and_scan_memberships_agree_with_the_definition(sets):
+    """For every shape (vertical edges included) mu(x), mu.many(x) and the variable's scan
+    memberships(x) equal the documented definition on a grid that hits every breakpoint."""
+    kinds, points = sets
+    out = _output(kinds, points)
+    x = np.linspace(-1.0, 1.0, 4 * GRID + 1)
+    i = 0
+    for k, (kind, mf) in enumerate(zip(kinds, out.sets)):
+        n = {'triangle': 3, 'trapezoid': 4}.get(kind, 2)
+        want = [_ref_mu(kind, points[i:i + n], v) for v in x]
+        i += n
+        assert [mf(v) for v in x] == pytest.approx(want, abs=1e-15)
+        assert_allclose(mf.many(x), want, rtol=0, atol=1e-15)
+        scan = [dict(out.memberships(v)).get(k, 0.0) for v in x]
+        assert scan == pytest.approx(want, abs=1e-15)
+    # Beyond the universe the scan clips the input to it.
+    assert out.memberships(-7.0) == out.memberships(-1.0)
+    assert out.memberships(7.0) == out.memberships(1.0)
+
+
+def test_vectorized_path_across_chunks():
+    """many() splits long inputs into chunks: the result does not depend on the chunk size."""
+    c = paper_controller()
+    rng = np.random.default_rng(9)
+    e, de = rng.uniform(-5.0, 5.0, 50), rng.uniform(-4.0, 4.0, 50)
+    want = np.array([c(a, b) for a, b in zip(e, de)])
+    for chunk in (1, 7, 49, 50, 4096):
+        assert_allclose(c.many(e, de, chunk=chunk), want, rtol=0, atol=EXACT)
+
+
+# --- validation ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize('args,field', [
+    ((['u'], [0.0, 1.0, 2.0], ['A'], ['triangle'], [0.0, 1.0, 2.0]), r'^u\.universe'),
+    ((['u'], [0.0, float('inf')], ['A'], ['triangle'], [0.0, 1.0, 2.0]), r'^u\.universe'),
+    ((['u'], [0.0, 2.0], [], [], []), r'^u\.labels'),
+    ((['u'], [0.0, 2.0], ['A'], ['triangle', 'triangle'], [0.0, 1.0, 2.0]), r'^u\.types'),
+    ((['u'], [0.0, 2.0], ['A'], ['triangle'], [0.0, 1.0]), r'^u\.points'),
+    ((['u'], [0.0, 2.0], ['A'], ['blob'], [0.0, 1.0]), r'^u\.types'),
+    ((['u'], [0.0, 2.0], ['A'], ['triangle'], [0.0, float('nan'), 2.0]), r'^u\.points.*finite'),
+    ((['u'], [0.0, 2.0], ['A'], ['triangle'], [1.0, 1.0, 1.0]), r'^u\.points.*zero width'),
+    ((['u'], [0.0, 2.0], ['A'], ['trapezoid'], [0.0, 1.5, 1.0, 2.0]), r'^u\.points.*decreasing'),
+    ((['u'], [0.0, 2.0], ['A'], ['triangle'], [-0.5, 1.0, 2.0]), r'^u\.points.*outside'),
+])
+def test_invalid_variables_are_refused(args, field):
+    """Each malformed variable (universe, labels, types, point counts, points) raises
+    ConfigError naming the field."""
+    name, universe, labels, kinds, points = args
+    with pytest.raises(ConfigError, match=field):
+        FuzzyVariable(name[0], universe, labels, kinds, points, require_cover=False)
+
+
+def test_default_output_is_a_float():
+    """default_output is converted to float and returned when no rule fires."""
+    e = FuzzyVariable('e', [-4.0, 4.0], ['N', 'P'], ['left_shoulder', 'right_shoulder'],
+                      [-2.0, -1.0, 1.0, 2.0], require_cover=False)
+    de = FuzzyVariable('de', [-1.0, 1.0], ['Z'], ['trapezoid'], [-1.0, -1.0, 1.0, 1.0])
+    u = FuzzyVariable('u', [-1.0, 1.0], ['A'], ['triangle'], [-1.0, 0.0, 1.0],
+                      require_cover=False)
+    c = MamdaniController(e, de, u, [['A'], ['A']], default_output=2)
+    assert c.default_output == 2.0 and isinstance(c.default_output, float)
+    assert c(0.0, 0.0) == 2.0
