@@ -1,12 +1,12 @@
-"""The fuzzy controller's two exact integrations agree on every set shape (auv_depth_control.fuzzy).
+"""The fuzzy controller's exact integrations agree on every set shape (auv_depth_control.fuzzy).
 
 Families: fast path against envelope (random output partitions with triangles, right-angled
 triangles, trapezoids and shoulders, random rule tables, random inputs: the fast closed form,
 the general envelope method and the vectorized path give the same centroid), both against a
-numeric integral (a dense trapezoid-rule centroid of max_k min(h_k, mu_k), independent of the
-module's integration, 1e-6), path choice (no triple overlap: fast; triple overlap: envelope), memberships (scalar,
-vectorized and scan memberships equal the documented definition of every shape), chunks,
-validation of variables.
+numeric integral (a dense midpoint-rule centroid of max_k min(h_k, mu_k), independent of the
+module's integration, 1e-6), path choice (no triple overlap: fast; triple overlap: envelope),
+memberships (scalar, vectorized and scan memberships equal the documented definition of every
+shape), chunks, validation of variables.
 
 Every breakpoint lies on a multiple of 1/64 of the universe [-1, 1], so coincident points
 (vertical edges, plateaus of zero width, supports that touch) come up often.
