@@ -124,8 +124,10 @@ def model_from_matrices(a, b, inertia=8.33, name='custom'):
         raise ConfigError(f'A: needs 9 entries (3x3, row major), got {a.size}')
     if b.size != 3:
         raise ConfigError(f'B: needs 3 entries, got {b.size}')
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+    if not np.all(np.isfinite(a)):
         raise ConfigError('A: entries must be finite')
+    if not np.all(np.isfinite(b)):
+        raise ConfigError('B: entries must be finite')
     a = a.reshape(3, 3)
     free = {(0, 0), (0, 2), (1, 2), (2, 0)}
     for i in range(3):

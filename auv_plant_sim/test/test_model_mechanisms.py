@@ -105,9 +105,9 @@ def test_matrices_pass_name_and_inertia_through():
 
 @pytest.mark.parametrize('b', [[float('nan'), 0.0, 0.0], [float('inf'), 0.0, 0.0]])
 def test_matrices_refuse_a_non_finite_b(b):
-    """A non-finite B entry is refused like a non-finite A entry."""
+    """A non-finite B entry is refused like a non-finite A entry, naming B."""
     a = [[-0.8, 0.0, -0.7], [0.0, 0.0, -3.0], [1.0, 0.0, 0.0]]
-    with pytest.raises(ConfigError, match='finite'):
+    with pytest.raises(ConfigError, match='^B: entries must be finite'):
         model_from_matrices(a, b)
 
 
@@ -127,6 +127,14 @@ def test_every_plant_model_field_is_validated(kwargs, field):
     base.update(kwargs)
     with pytest.raises(ConfigError, match=field):
         PlantModel(**base)
+
+
+def test_paper_eq6_pitch_rows_equal_eq8_9():
+    """paper_eq6 takes its pitch rows from eq 8-9 (a_q, a_theta, b_delta) and only its depth
+    row from eq 6; the inertia is Table 1's."""
+    eq6, eq89 = model_from_preset('paper_eq6'), model_from_preset('paper_eq8_9')
+    assert eq6.coefficients[:3] == eq89.coefficients[:3] == (-0.82, -0.69, -4.16)
+    assert eq6.inertia == eq89.inertia == 8.33
 
 
 def test_presets_are_returned_as_is():
