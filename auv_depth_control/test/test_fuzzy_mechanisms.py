@@ -307,3 +307,30 @@ def test_default_output_is_a_float():
     c = MamdaniController(e, de, u, [['A'], ['A']], default_output=2)
     assert c.default_output == 2.0 and isinstance(c.default_output, float)
     assert c(0.0, 0.0) == 2.0
+
+
+def test_memberships_list_only_the_sets_that_hold_the_input():
+    """At a breakpoint the sets whose membership is 0 there are not listed (e = 2: PS only,
+    although Z ends and PB starts there)."""
+    r = paper_controller().evaluate(2.0, -1.5)
+    assert r.memberships == ([('PS', 1.0)], [('NS', 1.0)])
+    assert r.strengths == {'Z': 1.0}            # PS x NS -> Z
+
+
+def test_rules_are_kept_as_label_tuples():
+    """The controller keeps its rule table as tuples of output labels (strings split)."""
+    c = paper_controller()
+    assert c.rules == tuple(tuple(r.split()) for r in PAPER_FUZZY['rules'])
+    assert c.rules[2][2] == 'Z'
+
+
+def test_default_output_defaults_to_zero():
+    """Without default_output, an input where no rule fires gives 0.0."""
+    e = FuzzyVariable('e', [-4.0, 4.0], ['N', 'P'], ['left_shoulder', 'right_shoulder'],
+                      [-2.0, -1.0, 1.0, 2.0], require_cover=False)
+    de = FuzzyVariable('de', [-1.0, 1.0], ['Z'], ['trapezoid'], [-1.0, -1.0, 1.0, 1.0])
+    u = FuzzyVariable('u', [-1.0, 1.0], ['A'], ['triangle'], [-0.5, 0.5, 1.0],
+                      require_cover=False)
+    c = MamdaniController(e, de, u, [['A'], ['A']])
+    assert c(0.0, 0.0) == 0.0 and c.default_output == 0.0
+    assert c.many(np.array([0.0]), np.array([0.0]))[0] == 0.0
