@@ -334,3 +334,13 @@ def test_default_output_defaults_to_zero():
     c = MamdaniController(e, de, u, [['A'], ['A']])
     assert c(0.0, 0.0) == 0.0 and c.default_output == 0.0
     assert c.many(np.array([0.0]), np.array([0.0]))[0] == 0.0
+
+
+def test_paper_universes_are_the_outer_supports():
+    """The paper's universes: e in [-4, 4], de in [-3, 3], u in [-0.1875, 0.1875], each the
+    span of its outermost sets (shoulders reach the bounds, the outer u triangles end there)."""
+    assert PAPER_FUZZY['e']['universe'] == [-4.0, 4.0]
+    assert PAPER_FUZZY['de']['universe'] == [-3.0, 3.0]
+    assert PAPER_FUZZY['u']['universe'] == [-0.1875, 0.1875]
+    u = paper_controller().output
+    assert (u.sets[0].a, u.sets[-1].d) == (-0.1875, 0.1875)
