@@ -170,3 +170,9 @@ def test_plant_model_is_immutable():
     """A PlantModel is frozen (presets are shared)."""
     with pytest.raises(dataclasses.FrozenInstanceError):
         model_from_preset('table1').a_q = 0.0
+
+
+def test_integer_coefficients_become_floats():
+    """Coefficients given as integers are converted: the model holds floats only."""
+    m = model_from_coefficients(iyy=3, m_qdot=-5, m_q=-7, m_theta=-6, m_delta_s=-3, u=3)
+    assert all(isinstance(v, float) for v in m.coefficients + (m.inertia,))
