@@ -212,15 +212,16 @@ def test_per_step_limits_act_on_both_sides():
 # --- derivative ------------------------------------------------------------------------------
 
 def test_switching_the_derivative_off_leaves_no_residue():
-    """After set_gains to kd = 0 (filter kept), no derivative term remains: the output is the
-    continued output plus kp times the change of error."""
-    pid = Pid(PidGains(kp=1.0, kd=2.0, derivative_filter=0.1, tracking_time=1e9))
+    """After set_gains to kd = 0 (filter kept), no derivative term remains: the output
+    continues from the old output, and as the bumpless offset decays it tends to kp e alone."""
+    pid = Pid(PidGains(kp=1.0, kd=2.0, derivative_filter=0.1))
     for k in range(20):
         pid.update(0.0, 0.05 * k, 0.01)     # a ramp: a large filtered derivative
     last = pid.output
-    pid.set_gains(PidGains(kp=1.0, derivative_filter=0.1, tracking_time=1e9))
+    pid.set_gains(PidGains(kp=1.0, derivative_filter=0.1, tracking_time=0.5))
     y = 0.05 * 19
     assert pid.update(0.0, y, 0.01) == pytest.approx(last, abs=1e-12)
-    out = [pid.update(0.0, y, 0.01) for _ in range(10)]
-    # The offset decays with Tt = 1e9 s: constant to 1e-10 over ten steps.
-    assert_allclose(out, last, rtol=0, atol=1e-9)
+    assert abs(last + y) > 0.5             # the offset to remove is large
+    for _ in range(1000):                  # 10 s = 20 tracking times
+        u = pid.update(0.0, y, 0.01)
+    assert u == pytest.approx(-y, abs=1e-6)
