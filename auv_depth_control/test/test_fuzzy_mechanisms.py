@@ -344,3 +344,10 @@ def test_paper_universes_are_the_outer_supports():
     assert PAPER_FUZZY['u']['universe'] == [-0.1875, 0.1875]
     u = paper_controller().output
     assert (u.sets[0].a, u.sets[-1].d) == (-0.1875, 0.1875)
+
+
+def test_variable_clip_limits_to_the_universe():
+    """FuzzyVariable.clip maps an input beyond the universe to its bound, inside unchanged."""
+    v = paper_controller().input1
+    assert (v.clip(-9.0), v.clip(-4.0), v.clip(1.25), v.clip(4.0), v.clip(9.0)) == \
+        (-4.0, -4.0, 1.25, 4.0, 4.0)
