@@ -41,12 +41,7 @@ PIP_KEYS = {'python3-rosbags-pip', 'python3-mcap-pip', 'python3-mcap-ros2-suppor
 
 # Gaps known today, each with what closes it. The test fails when one appears or disappears
 # (then update this table), so it never hides a new one.
-KNOWN_GAPS = {
-    ('auv_depth_control', 'test', 'auv_plant_sim'):
-        'auv_depth_control/test/test_pid.py and test_model.py cross-check against the '
-        'simulator; a test_depend on auv_plant_sim would be a cycle: move them to '
-        'auv_plant_sim/test or test/',
-}
+KNOWN_GAPS = {}
 
 
 def manifest(pkg):

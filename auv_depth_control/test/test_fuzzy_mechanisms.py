@@ -12,15 +12,20 @@ Every breakpoint lies on a multiple of 1/64 of the universe [-1, 1], so coincide
 (vertical edges, plateaus of zero width, supports that touch) come up often.
 """
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
-from hypothesis import given, settings, strategies as st
-
-from auv_depth_control.fuzzy import (FuzzyVariable, MamdaniController, PAPER_FUZZY,
-                                     envelope_centroid, paper_controller)
-from auv_plant_sim.model import ConfigError
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.fuzzy import (
+    envelope_centroid,
+    FuzzyVariable,
+    MamdaniController,
+    paper_controller,
+    PAPER_FUZZY,
+)
 
 EXACT = 1e-12
 GRID = 64                    # breakpoints on multiples of 1 / GRID

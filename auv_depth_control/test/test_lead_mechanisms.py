@@ -12,7 +12,6 @@ import pytest
 
 from auv_depth_control.lead import LeadCompensator, LeadConfig
 
-
 # --- state -----------------------------------------------------------------------------------
 
 def test_output_is_the_last_output_after_every_call():
@@ -38,13 +37,13 @@ def test_steady_reset_equals_a_long_run_at_that_input():
 
 # --- configuration ---------------------------------------------------------------------------
 
-def test_documented_defaults():
-    """The defaults are K = 1, T = 1 s, alpha = 0.1 (a high-frequency gain of 10)."""
-    cfg = LeadConfig()
-    assert (cfg.gain, cfg.time_constant, cfg.alpha) == (1.0, 1.0, 0.1)
+def test_no_defaults():
+    """LeadConfig has no defaults: its values are the lead.* parameters of the schema."""
+    with pytest.raises(TypeError):
+        LeadConfig()
 
 
 def test_configuration_is_immutable():
     """LeadConfig is frozen: a running compensator cannot see its configuration change."""
     with pytest.raises(dataclasses.FrozenInstanceError):
-        LeadConfig().gain = 2.0
+        LeadConfig(1.0, 2.0, 0.1).gain = 2.0

@@ -16,7 +16,6 @@ import pytest
 
 from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.pid import ANTI_WINDUP, Pid, PidGains
-from auv_plant_sim.studies.metrics import step_metrics
 
 
 def _warm(gains=PidGains(kp=1.0, ki=0.5, kd=0.2, derivative_filter=0.05)):
@@ -123,7 +122,19 @@ def _integrator_run(anti_windup, duration=60.0, dt=0.01):
         y += pid.update(10.0, y, dt) * dt
         ts.append((k + 1) * dt)
         ys.append(y)
-    return step_metrics(np.array(ts), np.array(ys), 0.0, 10.0)
+    return _step_response(np.array(ts), np.array(ys), 10.0)
+
+
+def _step_response(t, y, target, band=0.02):
+    """Overshoot (% of the step), 2 % settling time (inside the band from then to the end)
+    and the final error of a 0 -> target step; kept here so that the controller's tests need
+    no simulator package (auv_plant_sim.studies.metrics computes the same)."""
+    out = np.abs(y - target) > band * abs(target)
+    last_out = np.nonzero(out)[0]
+    settle = float(t[last_out[-1] + 1]) if len(last_out) and last_out[-1] + 1 < len(t) else \
+        (float(t[0]) if not len(last_out) else math.nan)
+    return {'overshoot_pct': max(0.0, float(np.max(y) - target) / target * 100.0),
+            'settling_time': settle, 'steady_state_error': float(target - y[-1])}
 
 
 def test_anti_windup_recovers_faster_than_none():

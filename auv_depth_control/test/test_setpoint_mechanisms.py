@@ -14,8 +14,8 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
+from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.setpoint import SetpointConfig, SetpointGenerator
-from auv_plant_sim.model import ConfigError
 
 
 def _run(cfg, times):

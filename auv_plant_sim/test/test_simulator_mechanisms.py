@@ -14,9 +14,9 @@ import math
 from numpy.testing import assert_allclose
 import pytest
 
-from auv_plant_sim.model import ConfigError, model_from_preset
-from auv_plant_sim.simulator import (ActuatorConfig, DepthPlanePlant, DisturbanceConfig,
-                                     NoiseConfig)
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.model import model_from_preset
+from auv_plant_sim.simulator import ActuatorConfig, DepthPlanePlant, DisturbanceConfig, NoiseConfig
 
 MODEL = model_from_preset('table1')
 DT = 0.25          # exact in binary: k * DT is exact, so the boundary t == start is reached

@@ -15,9 +15,15 @@ from numpy.testing import assert_allclose
 import pytest
 from scipy.linalg import expm
 
-from auv_plant_sim.model import (ConfigError, PRESETS, PlantModel, discretize_zoh,
-                                 model_from_coefficients, model_from_matrices,
-                                 model_from_preset)
+from auv_depth_control.exceptions import ConfigError
+from auv_depth_control.model import (
+    discretize_zoh,
+    model_from_coefficients,
+    model_from_matrices,
+    model_from_preset,
+    PlantModel,
+    PRESETS,
+)
 
 BASE = dict(a_q=-0.8, a_theta=-0.7, b_delta=-0.4, a_z=-3.0)
 
