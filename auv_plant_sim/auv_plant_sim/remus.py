@@ -36,23 +36,19 @@ from scipy.optimize import brentq, fsolve
 
 from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.model import PlantModel
-from auv_plant_sim.simulator import ActuatorConfig, DisturbanceConfig, Measurement, NoiseConfig
+from auv_plant_sim.simulator import (
+    _check,
+    ActuatorConfig,
+    DisturbanceConfig,
+    Measurement,
+    NoiseConfig,
+)
 
 __all__ = [
     'PRESTERO_2001', 'RemusCoefficients', 'RemusModel', 'RemusMeasurement', 'RemusPlant',
     'Linearization', 'effective_fin_angle', 'derivatives', 'linearize', 'trim',
     'open_loop_steady_state', 'kinetic_energy', 'remus_model', 'plant_for', 'REMUS_PARAMS',
 ]
-
-
-def _check(name, value, low=-math.inf, high=math.inf, low_open=False):
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(f'{name}: must be finite, got {value}')
-    if value < low or (low_open and value == low) or value > high:
-        raise ConfigError(f'{name}: must be in {"(" if low_open else "["}{low}, {high}], '
-                          f'got {value}')
-    return value
 
 
 @dataclass(frozen=True)
