@@ -22,6 +22,8 @@ setup(
             'plant_sim = auv_plant_sim.plant_sim_node:main',
             'report = auv_plant_sim.studies.report:main',
             'paper_experiment = auv_plant_sim.studies.experiment:main',
+            'compose = auv_plant_sim.compose:main',
+            'robustness_study = auv_plant_sim.studies.robustness:main',
         ],
     },
 )

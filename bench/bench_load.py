@@ -9,7 +9,7 @@ and publishing at 50 Hz) for ``--duration`` s (60) after all of them control. Th
 the config's sinusoid profile (10 +- 5 m, 60 s), so every vehicle keeps manoeuvring.
 
   Layout (``--layout``): ``vehicle`` (default) runs one process per vehicle, its plant,
-  controller and setpoint on one executor (bench/vehicle_launcher.py); ``node`` runs the three
+  controller and setpoint on one executor (``compose`` of auv_plant_sim); ``node`` runs the three
   executables of each vehicle as separate processes (3 x N). One process per vehicle is the
   default because this machine has 2 CPUs: 30 Python processes cost 30 interpreters
   (~100-140 MB RSS each), 30 DDS participants (discovery traffic grows with the square of
@@ -92,7 +92,6 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 AUTOPILOT_YAML = os.path.join(REPO, 'config', 'autopilot.yaml')
 LOCKSTEP_YAML = os.path.join(REPO, 'config', 'sim_lockstep.yaml')
-LAUNCHER = os.path.join(HERE, 'vehicle_launcher.py')
 PROBE_QOS = QoSProfile(depth=200, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.RELIABLE)
 TARGET_LATENCY_P99_MS = 2.0
@@ -332,8 +331,9 @@ def start_vehicles(a, tmp, env):
         ns = f'/auv{k}'
         namespaces.append(ns)
         if a.layout == 'vehicle':
-            procs.append(Proc(ns, [sys.executable, LAUNCHER, '--ns', ns, '--params-file',
-                                   params], env, tmp))
+            procs.append(Proc(ns, [exe('auv_plant_sim', 'compose'), '--nodes', 'plant',
+                                   'controller', 'setpoint', '--ros-args', '-r',
+                                   f'__ns:={ns}', '--params-file', params], env, tmp))
         else:
             for pkg, name in (('auv_plant_sim', 'plant_sim'),
                               ('auv_depth_control', 'setpoint'),
