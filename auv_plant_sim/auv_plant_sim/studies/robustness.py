@@ -1,0 +1,572 @@
+"""robustness_study: N randomized closed-loop cases from the nodes' YAML, and their metrics.
+
+    robustness_study [-n 1000] [--duration 120] [--params-file F ...] [--range NAME=LO:HI ...]
+                     [--set NAME=VALUE ...] [--seed S] [--workers W] [--scalar]
+                     [--worst 10] [--worst-by iae] [--markdown F] [--json F]
+
+The base case is what the nodes would run: the plant_sim, depth_controller and setpoint blocks
+of the parameter files (default config/autopilot.yaml) over the schema defaults, read with
+``load_yaml_params`` and the node schemas, built with ``plant_from_params``,
+``controller_from_params`` and ``setpoint_from_params``, at the controller's ``rate_hz``. Each
+case overrides plant parameters: every ``--range`` name uniform in [LO, HI] (defaults:
+``DEFAULT_RANGES``, the four model scale factors incl. the speed, heave and pitch-moment
+disturbances of random size and start), every ``--set`` name fixed (defaults: the sensor noise
+``DEFAULT_FIXED``), and ``noise.seed`` = seed + case index.
+
+Two paths compute a case, one result (``test_robustness_study.py`` holds them equal to 1e-9):
+
+- scalar: ``scenarios.run_scenario`` (DepthPlanePlant + DualLoopController), one case after
+  another;
+- vectorized (``run_vectorized``): the same arithmetic in the same order on numpy arrays, one
+  element per case, for a linear plant and a controller with the observer on (the vehicle
+  configuration), any mode. Anything else falls back to the scalar path.
+
+Cases are split over ``--workers`` processes (default: the machine's cores), each running its
+share vectorized (or scalar) and computing the metrics. The report gives for every metric of
+``metrics.py`` that applies (``scenario_metrics``, ``limit_cycle_metrics``,
+``actuator_activity`` over the last 60 s) the median, p90 and max over the cases (NaN = not
+settled counted apart; booleans as the share true), and the worst cases by ``--worst-by``.
+"""
+
+import argparse
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+
+import numpy as np
+from scipy.linalg import expm
+
+from auv_depth_control.lead import LeadCompensator
+from auv_depth_control.observer import _R_MIN
+from auv_depth_control.parameters.controller import controller_from_params, CONTROLLER_PARAMS
+from auv_depth_control.parameters.files import find_config
+from auv_depth_control.parameters.schema import load_yaml_params
+from auv_depth_control.parameters.setpoint import setpoint_from_params, SETPOINT_PARAMS
+from auv_depth_control.reference import _BRAKE
+from auv_depth_control.setpoint import SetpointGenerator
+from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
+from auv_plant_sim.remus import RemusModel
+from auv_plant_sim.simulator import DepthPlanePlant
+from auv_plant_sim.studies.metrics import actuator_activity, limit_cycle_metrics
+from auv_plant_sim.studies.scenarios import run_scenario, Scenario, scenario_metrics
+
+__all__ = ['DEFAULT_FIXED', 'DEFAULT_RANGES', 'StudyBase', 'load_base', 'make_cases',
+           'case_setup', 'run_scalar', 'run_vectorized', 'vectorizable', 'case_metrics',
+           'run_study', 'summarize', 'markdown', 'main']
+
+DEFAULT_RANGES = {
+    'model.scale.m_q': (0.7, 1.3),
+    'model.scale.m_theta': (0.7, 1.3),
+    'model.scale.m_delta_s': (0.7, 1.3),
+    'model.scale.u': (0.7, 1.3),            # forward speed
+    'disturbance.heave_rate': (-0.05, 0.05),   # m/s
+    'disturbance.heave_rate_start': (30.0, 90.0),
+    'disturbance.pitch_moment': (-0.5, 0.5),   # N m
+    'disturbance.pitch_moment_start': (30.0, 90.0),
+}
+DEFAULT_FIXED = {'noise.depth_std': 0.02, 'noise.pitch_std': 0.001, 'noise.pitch_rate_std': 0.002}
+ACTIVITY_WINDOW = 60.0   # s, actuator activity and limit cycles over the last minute
+
+
+class StudyBase:
+    """The nodes' parameter values (plant, controller, setpoint) of the base case."""
+
+    def __init__(self, files, duration):
+        self.files = list(files)
+        self.duration = float(duration)
+        self.plant = load_yaml_params(self.files, 'plant_sim', PLANT_PARAMS)
+        self.controller = load_yaml_params(self.files, 'depth_controller', CONTROLLER_PARAMS)
+        self.setpoint = load_yaml_params(self.files, 'setpoint', SETPOINT_PARAMS)
+        self.cfg, _ = controller_from_params(self.controller)
+        self.rate = float(self.controller['rate_hz'])
+        self.setpoint_config = setpoint_from_params(self.setpoint)
+
+
+def load_base(files=None, duration=120.0):
+    if not files:
+        files = [find_config('autopilot.yaml')]
+    return StudyBase(files, duration)
+
+
+def make_cases(n, seed=0, ranges=None, fixed=None):
+    """n dicts of plant-parameter overrides: uniform draws in ``ranges``, ``fixed`` values and
+    a noise seed per case."""
+    ranges = DEFAULT_RANGES if ranges is None else ranges
+    fixed = DEFAULT_FIXED if fixed is None else fixed
+    rng = np.random.default_rng(seed)
+    names = sorted(ranges)
+    lo = np.array([ranges[k][0] for k in names], float)
+    hi = np.array([ranges[k][1] for k in names], float)
+    draws = lo + (hi - lo) * rng.random((n, len(names)))
+    cases = []
+    for i in range(n):
+        c = dict(fixed)
+        c.update({k: float(v) for k, v in zip(names, draws[i])})
+        c['noise.seed'] = int(seed + i) % (2 ** 31 - 1)
+        cases.append(c)
+    return cases
+
+
+def case_setup(base, case):
+    """(scenario, model, actuator, noise) of one case, built as the plant node builds them."""
+    values = dict(base.plant)
+    values.update(case)
+    model, actuator, disturbance, noise, x0 = plant_from_params(values)
+    sp = base.setpoint_config
+    kind = 'sinusoid' if sp.profile == 'sinusoid' else 'step'
+    sc = Scenario('robustness', sp, duration=base.duration, initial_depth=x0[1],
+                  disturbance=disturbance, kind=kind)
+    return sc, model, actuator, noise
+
+
+def run_scalar(base, case):
+    sc, model, actuator, noise = case_setup(base, case)
+    return sc, run_scenario(sc, base.cfg, model, control_rate=base.rate, actuator=actuator,
+                            noise=noise)
+
+
+def vectorizable(base, setups):
+    """Whether ``run_vectorized`` computes these cases (else: the scalar path)."""
+    c = base.cfg
+    if not (c.observer.enabled and not c.observer.use_depth_rate and c.speed_scheduling):
+        return False
+    for sc, model, _, _ in setups:
+        if isinstance(model, RemusModel) or sc.disturbance.speed_scale != 1.0 \
+                or sc.initial_depth != setups[0][0].initial_depth:
+            return False
+    return len({(a.limit, a.rate_limit, a.time_constant) for _, _, a, _ in setups}) == 1
+
+
+def _noisy(x, on, std, draw):
+    """x + std * draw where the sensor has noise (measure() adds nothing otherwise)."""
+    if on is True:
+        return x + std * draw
+    if on is False:
+        return x
+    return np.where(on, x + std * draw, x)
+
+
+def _clip(x, lo, hi):
+    return np.minimum(np.maximum(x, lo), hi)
+
+
+def run_vectorized(base, setups):
+    """The cases of ``setups`` (from ``case_setup``) stepped together: returns (t, ref,
+    depth, depth_true, delta_s), the last three of shape (steps, cases). The arithmetic is
+    run_scenario's (DepthPlanePlant.measure/step, DualLoopController._update_vehicle and
+    _finish, DepthObserver, ReferenceModel, Pid, LeadCompensator), operation for operation."""
+    c = base.cfg
+    dt = 1.0 / base.rate
+    sc0 = setups[0][0]
+    n = int(round(sc0.duration * base.rate)) + 1
+    m = len(setups)
+    act = setups[0][2]
+    # -- plant: per-case exact discretization, disturbances, noise drawn as measure() draws
+    if act.time_constant == 0.0:
+        # DepthPlanePlant's discretize_zoh (expm of [[A dt, B dt], [0, 0]]) for all cases in
+        # one batched expm: the same Pade/scaling computation per matrix, 30x fewer calls.
+        mats = [model.matrices() for _, model, _, _ in setups]
+        aug = np.zeros((m, 6, 6))
+        aug[:, :3, :3] = [a for a, _ in mats]
+        aug[:, :3, 3:] = [b for _, b in mats]
+        e = expm(aug * dt)
+        ns = 3
+        ad = [[np.ascontiguousarray(e[:, i, j]) for j in range(3)] for i in range(3)]
+        bd = [[np.ascontiguousarray(e[:, i, 3 + j]) for j in range(3)] for i in range(3)]
+        speed = np.array([-model.coefficients[3] for _, model, _, _ in setups])
+    else:   # actuator lag: the plant's own augmented discretization, case by case
+        plants = [DepthPlanePlant(model, dt, act, sc.disturbance, noise)
+                  for sc, model, _, noise in setups]
+        ns = plants[0]._n
+        ad = [[np.array([p._ad[i][j] for p in plants]) for j in range(ns)] for i in range(ns)]
+        bd = [[np.array([p._bd[i][j] for p in plants]) for j in range(3)] for i in range(ns)]
+        speed = np.array([-p._a_z for p in plants])
+    dist = [sc.disturbance for sc, _, _, _ in setups]
+    col = lambda f: np.array([f(d) for d in dist], float)   # noqa: E731
+    od, od_t = col(lambda d: d.output_depth), col(lambda d: d.output_depth_start)
+    pm, pm_t = col(lambda d: d.pitch_moment), col(lambda d: d.pitch_moment_start)
+    hr, hr_t = col(lambda d: d.heave_rate), col(lambda d: d.heave_rate_start)
+    noises = [s[3] for s in setups]
+    bias = np.array([z.depth_bias for z in noises])
+    stds = [np.array([getattr(z, k) for z in noises])
+            for k in ('depth_std', 'pitch_std', 'pitch_rate_std')]
+    draws = [np.zeros((n, m)) for _ in range(3)]
+    for i, z in enumerate(noises):
+        on = [j for j in range(3) if stds[j][i] > 0.0]
+        if on:
+            d = np.random.default_rng(z.seed).standard_normal((n, len(on)))
+            for col_i, j in enumerate(on):
+                draws[j][:, i] = d[:, col_i]
+    on = [(s > 0.0) if (s > 0.0).any() and not (s > 0.0).all() else bool((s > 0.0).all())
+          for s in stds]   # per case, or one bool for all cases
+    adm = np.array([[ad[i][j] for j in range(ns)] for i in range(ns)])   # (ns, ns, m)
+    bdm = np.array([[bd[i][j] for j in range(3)] for i in range(ns)])    # (ns, 3, m)
+    x = np.zeros((ns, m))
+    x[1] = float(sc0.initial_depth)
+    cmd_prev = np.zeros(m)
+    # -- setpoint: one for all cases, from the same generator
+    gen = SetpointGenerator(sc0.setpoint)
+    sp = np.array([gen.sample(k * dt)[:2] for k in range(n)])
+    # -- controller constants
+    ob, rf = c.observer, c.reference
+    u_floor = c.min_speed
+    u = np.maximum(speed, u_floor)
+    scale = c.feedforward_speed / u
+    inner = c.inner_pid
+    outer = c.outer_pid
+    track = min(1.0, dt / inner.effective_tracking_time)
+    dl = c.delta_limit
+    lim = c.pitch_limit
+    rz, rt = ob.depth_noise ** 2, max(ob.pitch_noise ** 2, _R_MIN)
+    sq = ob.pitch_rate_noise ** 2
+    h2, f02, g1 = 0.5 * dt * dt, dt, dt
+    dpn, hpn = ob.depth_process_noise ** 2 * dt, ob.heave_process_noise ** 2 * dt
+    lead = None
+    if c.mode == 'fuzzy_lead':
+        lead = LeadCompensator(c.lead, dt)
+    fuzzy = c.fuzzy_engine
+    # -- states
+    ox = op = oq = ou = None
+    rz_, rv, ra, rtr = None, np.zeros(m), np.zeros(m), None
+    outer_i = np.zeros(m)
+    integral = np.zeros(m)
+    lead_s = np.zeros(m)
+    pid_i, pid_d, pid_y = np.zeros(m), np.zeros(m), None
+    prev = np.zeros(m)
+    out_depth, out_true, out_delta = (np.empty((n, m)) for _ in range(3))
+    for k in range(n):
+        t = k * dt
+        # -- DepthPlanePlant.measure
+        q, z, th = x[0], x[1], x[2]
+        depth = z + bias
+        depth = np.where(t >= od_t, depth + od, depth)
+        depth = _noisy(depth, on[0], stds[0], draws[0][k])
+        heave_in = np.where(t >= hr_t, hr, 0.0)
+        theta_m = _noisy(th, on[1], stds[1], draws[1][k])
+        q_m = _noisy(q, on[2], stds[2], draws[2][k])
+        out_depth[k], out_true[k] = depth, z
+        z_ref, z_ref_rate = sp[k]
+        # -- DepthObserver.update(dt, depth, pitch, pitch_rate, u)
+        if ox is None:
+            ox = np.stack([depth, theta_m, np.zeros(m)])
+            op = np.zeros((3, 3, m))
+            op[0, 0], op[1, 1], op[2, 2] = rz, rt, ob.heave_initial_std ** 2
+            oq, ou = q_m, u
+        else:
+            ez, eth, ew = ox
+            ez = ez + dt * (ew - ou * eth) - ou * h2 * oq
+            eth = eth + dt * oq
+            p = op
+            f01 = -ou * dt
+            a0 = p[0] + f01 * p[1] + f02 * p[2]
+            g0 = -ou * h2
+            pn = np.empty((3, 3, m))
+            pn[0, 0] = a0[0] + a0[1] * f01 + a0[2] * f02 + (sq * g0 * g0 + dpn)
+            pn[0, 1] = pn[1, 0] = a0[1] + sq * g0 * g1
+            pn[0, 2] = pn[2, 0] = a0[2]
+            pn[1, 1] = p[1, 1] + sq * g1 * g1
+            pn[1, 2] = pn[2, 1] = p[1, 2]
+            pn[2, 2] = p[2, 2] + hpn
+            ox = np.stack([ez, eth, ew])
+            op = pn
+            ou, oq = u, q_m
+            for idx, y, r in ((0, depth, rz), (1, theta_m, rt)):
+                # DepthObserver._fuse with h the unit vector idx (h.x = x[idx] exactly)
+                ph = op[:, idx]
+                kg = ph / (ph[idx] + r)
+                ox = ox + kg * (y - ox[idx])
+                op = op - kg[:, None, :] * ph[None, :, :]
+        est_z, est_th, est_w = ox
+        est_rate = -ou * est_th + est_w
+        # -- ReferenceModel.step(z_ref, dt, z_ref_rate, u)
+        if rf.enabled:
+            if rz_ is None:
+                rz_ = est_z.copy()
+            if rf.speed_margin > 0.0:
+                vmax = np.minimum(rf.max_rate, rf.speed_margin * np.abs(u) * math.sin(lim))
+            else:
+                vmax = np.full(m, rf.max_rate)
+            amax, w = rf.max_accel, rf.bandwidth
+            tr = _clip(z_ref_rate, -vmax, vmax)
+            tacc = np.zeros(m) if rtr is None else (tr - rtr) / dt
+            rtr = tr
+            e = z_ref - rz_
+            kk, ab = 0.5 * w, _BRAKE * amax
+            lin = ab / (kk * kk)
+            ae = np.abs(e)
+            mag = np.where(ae <= lin, kk * ae,
+                           np.sqrt(2.0 * ab * np.maximum(ae - 0.5 * lin, 0.0)))
+            v_dem = _clip(tr + np.copysign(mag, e), -vmax, vmax)
+            a = _clip(2.0 * w * (v_dem - rv) + tacc, -amax, amax)
+            gap = (v_dem - rv) / dt
+            a = np.where(((a > 0.0) & (gap >= 0.0) & (a > gap))
+                         | ((a < 0.0) & (gap <= 0.0) & (a < gap)), gap, a)
+            v_new = _clip(rv + a * dt, -vmax, vmax)
+            v_new = _clip(v_new, rv - amax * dt, rv + amax * dt)
+            a = (v_new - rv) / dt
+            rz_ = rz_ + 0.5 * (rv + v_new) * dt
+            rv, ra = v_new, a
+            zr, zr_rate = rz_, rv
+        else:
+            zr, zr_rate = np.full(m, z_ref), np.full(m, z_ref_rate)
+        # -- DualLoopController._update_vehicle
+        e = zr - est_z
+        de = zr_rate - est_rate
+        ff = -zr_rate / u if c.feedforward else np.zeros(m)
+        if c.feedforward and rf.enabled and c.feedforward_lead_time > 0.0:
+            ff = ff - c.feedforward_lead_time * ra / u
+        if c.heave_feedforward:
+            ff = ff + est_w / u
+        if c.mode == 'pid':
+            v = scale * (outer.kp * e + outer.kd * de + outer_i)
+        else:
+            f = c.u_gain * fuzzy.many(c.e_gain * e, c.de_gain * de)
+            if lead is not None:
+                y = lead.b0 * f + lead_s
+                lead_s = lead.b1 * f - lead.a1 * y
+                f = y
+            v = scale * (f + integral)
+        # -- _finish
+        theta_nom = -v + ff
+        theta_ref = theta_nom + 0.0
+        sat = (theta_ref > lim) | (theta_ref < -lim)
+        theta_ref = np.where(theta_ref > lim, lim, np.where(theta_ref < -lim, -lim, theta_ref))
+        band_ok = np.ones(m, bool) if c.integral_band <= 0.0 else np.abs(e) < c.integral_band
+        if c.mode != 'pid' and c.fuzzy_integral_gain > 0.0:
+            grow = c.fuzzy_integral_gain * e * dt
+            ok = band_ok & ~(sat & ((grow > 0.0) == (theta_nom < 0.0)))
+            il = c.fuzzy_integral_limit
+            integral = np.where(ok, _clip(integral + grow, -il, il), integral)
+        if c.mode == 'pid' and outer.ki > 0.0:
+            grow = outer.ki * e * dt
+            ok = band_ok & ~(sat & ((grow > 0.0) == (theta_nom < 0.0)))
+            outer_i = np.where(ok, _clip(outer_i + grow, -lim, lim), outer_i)
+        if c.delta_rate_limit > 0.0:
+            step = c.delta_rate_limit * dt
+            lo, hi = np.maximum(-dl, prev - step), np.minimum(dl, prev + step)
+        else:
+            lo, hi = np.full(m, -dl), np.full(m, dl)
+        # -- Pid.update(theta_ref, est_th, dt, limits=(-hi, -lo))
+        plo, phi = np.maximum(-dl, -hi), np.minimum(dl, -lo)
+        ei = theta_ref - est_th
+        if pid_y is not None and inner.kd > 0.0:
+            tf = inner.derivative_filter
+            pid_d = (tf * pid_d - inner.kd * (est_th - pid_y)) / (tf + dt)
+        else:
+            pid_d = np.zeros(m)
+        pid_y = est_th
+        pu = inner.kp * ei + pid_i + pid_d
+        u_sat = np.where(pu < plo, plo, np.where(pu > phi, phi, pu))
+        saturated = u_sat != pu
+        if inner.anti_windup == 'back_calculation' and inner.ki > 0.0:
+            pid_i = pid_i + (inner.ki * ei * dt + (u_sat - pu) * track)
+        elif inner.anti_windup == 'clamp':
+            pushing = ((pu > phi) & (ei > 0.0)) | ((pu < plo) & (ei < 0.0))
+            pid_i = np.where(pushing, pid_i, pid_i + inner.ki * ei * dt)
+        else:
+            pid_i = pid_i + inner.ki * ei * dt
+        if inner.ki == 0.0:
+            pid_i = np.where(saturated, pid_i, pid_i - pid_i * track)
+        delta = -u_sat
+        if not np.all(np.isfinite(delta)):
+            raise FloatingPointError('non-finite command in the vectorized path')
+        prev = delta
+        out_delta[k] = delta
+        # -- DepthPlanePlant.step(delta)
+        cmd = delta
+        if act.limit > 0.0:
+            cmd = _clip(cmd, -act.limit, act.limit)
+        if act.rate_limit > 0.0:
+            st = act.rate_limit * dt
+            cmd = _clip(cmd, cmd_prev - st, cmd_prev + st)
+        cmd_prev = cmd
+        uin = (cmd, np.where(t >= pm_t, pm, 0.0), heave_in)
+        # x_i = sum_j Ad_ij x_j + Bd_i0 u0 + Bd_i1 u1 + Bd_i2 u2, summed in that order
+        xs = (adm * x).sum(axis=1)
+        x = xs + bdm[:, 0] * uin[0] + bdm[:, 1] * uin[1] + bdm[:, 2] * uin[2]
+    t = np.arange(n) * dt
+    return t, sp[:, 0], out_depth, out_true, out_delta
+
+
+def case_metrics(sc, s, delta_limit):
+    """Every metric that applies to a case's series ``s`` (t, depth_setpoint, depth,
+    depth_true, delta_s)."""
+    mets = scenario_metrics(sc, s)
+    t = s['t']
+    if t[-1] - t[0] >= ACTIVITY_WINDOW:
+        mets.update(limit_cycle_metrics(t, s['depth'], s['delta_s'],
+                                        window=ACTIVITY_WINDOW, depth_true=s['depth_true']))
+        act = actuator_activity(t, s['delta_s'], delta_limit=delta_limit,
+                                window=ACTIVITY_WINDOW)
+        mets.update({f'last{ACTIVITY_WINDOW:g}s_{k}': v for k, v in act.items()})
+    return mets
+
+
+def _work(job):
+    """One worker's share: (files, duration, cases, first index, scalar) -> metrics list."""
+    files, duration, cases, scalar = job
+    base = load_base(files, duration)
+    setups = [case_setup(base, c) for c in cases]
+    out = []
+    if not scalar and vectorizable(base, setups):
+        t, ref, depth, true, delta = run_vectorized(base, setups)
+        for i, (sc, _, _, _) in enumerate(setups):
+            s = {'t': t, 'depth_setpoint': ref, 'depth': depth[:, i],
+                 'depth_true': true[:, i], 'delta_s': delta[:, i]}
+            out.append(case_metrics(sc, s, base.cfg.delta_limit))
+        return out, 'vectorized'
+    for c in cases:
+        sc, s = run_scalar(base, c)
+        out.append(case_metrics(sc, s, base.cfg.delta_limit))
+    return out, 'scalar'
+
+
+def run_study(files=None, n=1000, duration=120.0, seed=0, ranges=None, fixed=None,
+              workers=None, scalar=False, chunks_per_worker=1):
+    """Run the study; returns a dict with the cases, their metrics, the path and the time."""
+    base = load_base(files, duration)
+    cases = make_cases(n, seed, ranges, fixed)
+    workers = max(1, workers or os.cpu_count() or 1)
+    parts = max(1, min(n, workers * (chunks_per_worker if not scalar else 8)))
+    bounds = np.linspace(0, n, parts + 1).astype(int)
+    jobs = [(base.files, duration, cases[a:b], scalar) for a, b in zip(bounds[:-1], bounds[1:])]
+    t0 = time.perf_counter()
+    if workers == 1:
+        results = [_work(j) for j in jobs]
+    else:
+        ctx = multiprocessing.get_context('fork')
+        with ctx.Pool(workers) as pool:
+            results = pool.map(_work, jobs)
+    wall = time.perf_counter() - t0
+    metrics = [m for r, _ in results for m in r]
+    return {'files': base.files, 'n': n, 'duration': duration, 'rate_hz': base.rate,
+            'seed': seed, 'mode': base.cfg.mode, 'workers': workers,
+            'path': sorted({p for _, p in results}), 'wall_s': wall,
+            'ranges': ranges or DEFAULT_RANGES, 'fixed': fixed or DEFAULT_FIXED,
+            'cases': cases, 'metrics': metrics}
+
+
+def summarize(study, worst=10, worst_by='iae'):
+    """{metric: {median, p90, max, nan, ...}} and the worst cases by ``worst_by``."""
+    ms = study['metrics']
+    dist = {}
+    for k in ms[0]:
+        vals = np.array([float(m[k]) for m in ms])
+        finite = vals[np.isfinite(vals)]
+        row = {'n': len(vals), 'not_finite': int(len(vals) - len(finite))}
+        if isinstance(ms[0][k], (bool, np.bool_)):
+            row['share_true'] = float(np.mean(vals))
+        if len(finite):
+            row.update(median=float(np.median(finite)), p90=float(np.percentile(finite, 90)),
+                       max=float(np.max(finite)))
+        dist[k] = row
+    key = np.array([float(m.get(worst_by, math.nan)) for m in ms])
+    key = np.where(np.isfinite(key), key, np.inf)
+    order = np.argsort(-key, kind='stable')[:worst]
+    worst_cases = [{'case': int(i), 'params': study['cases'][i], 'metrics': ms[i]}
+                   for i in order]
+    return {'distribution': dist, 'worst_by': worst_by, 'worst': worst_cases}
+
+
+def _fmt(v):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return 'nan'
+    return f'{v:.4g}' if isinstance(v, float) else str(v)
+
+
+def markdown(study, summary):
+    lines = [f'# Robustness study: {study["n"]} cases of {study["duration"]:g} s at '
+             f'{study["rate_hz"]:g} Hz (mode {study["mode"]})', '',
+             f'Parameter files: {", ".join(study["files"])}; seed {study["seed"]}; '
+             f'{study["workers"]} workers, {"/".join(study["path"])} path; '
+             f'{study["wall_s"]:.2f} s wall.', '',
+             'Ranges (uniform): ' + ', '.join(f'{k} [{lo:g}, {hi:g}]' for k, (lo, hi)
+                                              in sorted(study['ranges'].items())) + '; fixed: '
+             + ', '.join(f'{k} = {v:g}' for k, v in sorted(study['fixed'].items()))
+             + '; noise.seed = seed + case.', '',
+             '| metric | median | p90 | max | not finite | share true |',
+             '| --- | ---: | ---: | ---: | ---: | ---: |']
+    for k, r in summary['distribution'].items():
+        lines.append(f'| {k} | {_fmt(r.get("median"))} | {_fmt(r.get("p90"))} | '
+                     f'{_fmt(r.get("max"))} | {r["not_finite"]} | '
+                     f'{_fmt(r.get("share_true", ""))} |')
+    shown = [k for k in ('iae', 'settling_time', 'overshoot', 'max_abs_delta_s', 'depth_p2p',
+                         'limit_cycle') if k in summary['distribution']]
+    names = sorted(study['ranges'])
+    lines += ['', f'## Worst {len(summary["worst"])} cases by {summary["worst_by"]}', '',
+              '| case | ' + ' | '.join(names + shown) + ' |',
+              '| ---: | ' + ' | '.join('---:' for _ in names + shown) + ' |']
+    for w in summary['worst']:
+        lines.append(f'| {w["case"]} | ' + ' | '.join(
+            [_fmt(w['params'][k]) for k in names] + [_fmt(w['metrics'][k]) for k in shown])
+            + ' |')
+    return '\n'.join(lines) + '\n'
+
+
+def _pairs(items, cast):
+    out = {}
+    for it in items:
+        name, _, value = it.partition('=')
+        if not value:
+            raise SystemExit(f'robustness_study: expected NAME=VALUE, got {it!r}')
+        out[name] = cast(value)
+    return out
+
+
+def _range(v):
+    lo, _, hi = v.partition(':')
+    return float(lo), float(hi)
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog='robustness_study', description=__doc__.split('\n\n')[0])
+    p.add_argument('-n', '--cases', type=int, default=1000)
+    p.add_argument('--duration', type=float, default=120.0, help='s of simulation per case')
+    p.add_argument('--params-file', action='append', default=[],
+                   help='ROS parameter file (repeatable; default config/autopilot.yaml)')
+    p.add_argument('--range', action='append', default=[], metavar='NAME=LO:HI',
+                   help='plant parameter drawn uniformly (replaces the default ranges)')
+    p.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                   help='plant parameter fixed for every case (replaces the default noise)')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--workers', type=int, default=None, help='processes (default: cores)')
+    p.add_argument('--scalar', action='store_true', help='the scalar path only')
+    p.add_argument('--worst', type=int, default=10)
+    p.add_argument('--worst-by', default='iae')
+    p.add_argument('--markdown', help='write the report here (default: print it)')
+    p.add_argument('--json', help='write the distribution, worst cases and metrics here')
+    return p
+
+
+def main(argv=None):
+    a = _parser().parse_args(argv)
+    ranges = _pairs(a.range, _range) if a.range else None
+    fixed = _pairs(a.set, float) if a.set else None
+    bad = [k for k in list(ranges or {}) + list(fixed or {})
+           if k not in {s.name for s in PLANT_PARAMS}]
+    if bad:
+        print(f'robustness_study: not plant parameters: {bad}', file=sys.stderr)
+        return 2
+    study = run_study(a.params_file, a.cases, a.duration, a.seed, ranges, fixed, a.workers,
+                      a.scalar)
+    summary = summarize(study, a.worst, a.worst_by)
+    text = markdown(study, summary)
+    if a.markdown:
+        with open(a.markdown, 'w') as f:
+            f.write(text)
+    else:
+        print(text)
+    if a.json:
+        with open(a.json, 'w') as f:
+            json.dump({k: v for k, v in study.items() if k != 'metrics'} | summary
+                      | {'metrics': study['metrics']}, f, indent=1, default=float)
+    print(f'{study["n"]} cases in {study["wall_s"]:.2f} s ({"/".join(study["path"])}, '
+          f'{study["workers"]} workers)', file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
