@@ -40,7 +40,6 @@ to the bit):
 - ``lead_max_hf_gain`` > 0 refuses a lead whose high-frequency gain |K| / alpha exceeds it.
 """
 
-import copy
 from dataclasses import dataclass, field, replace
 import math
 
@@ -292,23 +291,22 @@ class DualLoopController:
         u = max(speed, c.min_speed) if sched else c.feedforward_speed
         scale = c.feedforward_speed / u if sched else 1.0
         q = 0.0 if pitch_rate is None else pitch_rate
-        # Validate what the observer and reference would refuse before changing any state.
+        # Everything the observer and the reference refuse (non-finite input, dt <= 0) update()
+        # has refused already, before any state changed: they step in place (no copies to
+        # roll back, which cost a fifth of a control step).
         if c.observer.enabled:
-            obs = copy.copy(self._observer)
-            est = obs.update(dt, z, theta, q, u, depth_rate)
+            est = self._observer.update(dt, z, theta, q, u, depth_rate)
         if c.reference.enabled:
-            ref = copy.copy(self._reference)
+            ref = self._reference
             if not ref.started:
                 ref.reset(est.depth if c.observer.enabled else z)
             r = ref.step(z_ref, dt, z_ref_rate, u if sched else None)
         out = LoopOutput(speed=u)
         if c.observer.enabled:
-            self._observer = obs
             z, theta = est.depth, est.pitch
             out.depth_estimate, out.depth_rate_estimate = est.depth, est.depth_rate
             out.heave_estimate = est.heave
         if c.reference.enabled:
-            self._reference = ref
             z_ref, z_ref_rate = r.depth, r.rate
             out.reference_depth, out.reference_rate, out.reference_accel = \
                 r.depth, r.rate, r.accel

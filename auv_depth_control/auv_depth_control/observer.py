@@ -144,11 +144,25 @@ class DepthObserver:
         self._u = u
         self._q_prev = float(pitch_rate)
         # -- measurement updates (scalar, sequential) ---------------------------------------
-        self._fuse((1.0, 0.0, 0.0), depth, c.depth_noise ** 2)
-        self._fuse((0.0, 1.0, 0.0), pitch, max(c.pitch_noise ** 2, _R_MIN))
+        self._fuse_unit(0, depth, c.depth_noise ** 2)
+        self._fuse_unit(1, pitch, max(c.pitch_noise ** 2, _R_MIN))
         if depth_rate is not None and c.use_depth_rate:
             self._fuse((0.0, -u, 1.0), depth_rate, max(c.depth_rate_noise ** 2, _R_MIN))
         return self.estimate()
+
+    def _fuse_unit(self, i, y, r):
+        """``_fuse`` for h = the unit vector i (the state x[i] measured directly): the same
+        numbers (h.x = x[i], P h = column i of P, h.P h = P[i][i]) without the products by 0
+        and 1 (a fifth of a control step)."""
+        p, x = self._p, self._x
+        ph = [p[0][i], p[1][i], p[2][i]]
+        k0, k1, k2 = (v / (ph[i] + r) for v in ph)
+        innov = y - x[i]
+        self._x = [x[0] + k0 * innov, x[1] + k1 * innov, x[2] + k2 * innov]
+        p0, p1, p2 = ph
+        self._p = [[p[0][0] - k0 * p0, p[0][1] - k0 * p1, p[0][2] - k0 * p2],
+                   [p[1][0] - k1 * p0, p[1][1] - k1 * p1, p[1][2] - k1 * p2],
+                   [p[2][0] - k2 * p0, p[2][1] - k2 * p1, p[2][2] - k2 * p2]]
 
     def _fuse(self, h, y, r):
         p, x = self._p, self._x
