@@ -114,6 +114,8 @@ class FloorPlant(Node):
         if self.done or stamp != self.k * self.period_ns:
             return
         self.answers += 1
+        if self.answers == 1:
+            self.handshake = time.monotonic() - self.start_wall
         self.k += 1
         if self.k >= self.steps:
             self.done = True
@@ -191,7 +193,8 @@ def _result(plant, a):
                 'jitter_ms_p50': pct(jit, 50), 'jitter_ms_p99': pct(jit, 99)}
     sim = (plant.steps - 1) * plant.period_ns / 1e9
     return {'floor': 'lockstep', 'layout': a.layout, 'setpoint': a.setpoint,
-            'steps': plant.steps, 'sim_s': sim, 'wall_s': plant.wall, 'rtf': sim / plant.wall}
+            'steps': plant.steps, 'sim_s': sim, 'wall_s': plant.wall, 'rtf': sim / plant.wall,
+            'handshake_s': plant.handshake}
 
 
 def main(argv=None):
