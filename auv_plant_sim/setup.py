@@ -25,6 +25,8 @@ setup(
             'experiment = auv_plant_sim.studies.experiment:experiment_main',
             'simulate = auv_plant_sim.studies.simulate:main',
             'acceptance = auv_plant_sim.studies.acceptance_report:main',
+            'compose = auv_plant_sim.compose:main',
+            'robustness_study = auv_plant_sim.studies.robustness:main',
         ],
     },
 )
