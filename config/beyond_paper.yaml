@@ -1,4 +1,4 @@
-# Overlay beyond the paper (load after autopilot.yaml): depth-rate feed-forward from the
+# Overlay beyond the paper (load after paper.yaml): depth-rate feed-forward from the
 # reference (theta_ff = -z_ref_rate / U) and integral action in the fuzzy outer loop, so that
 # fuzzy + lead also rejects a constant heave (sinking) disturbance.
 /**/depth_controller:
