@@ -24,7 +24,15 @@ from auv_depth_control.autopilot import Autopilot, ERROR, OK, WARN
 from auv_depth_control.lockstep import LockstepPairing
 from auv_depth_control.parameters.controller import controller_from_params, NODE_PARAMS
 from auv_depth_control.parameters.ros import ParameterSet
-from auv_depth_control.runtime import CONTROL_QOS, ns_to_stamp, run_node, stamp_to_ns, stamp_to_sec
+from auv_depth_control.runtime import (
+    CONTROL_QOS,
+    ns_to_stamp,
+    Periodic,
+    run_node,
+    stamp_to_ns,
+    stamp_to_sec,
+    Throttle,
+)
 from auv_interfaces.msg import (
     ControllerState,
     DepthPlaneState,
@@ -50,6 +58,7 @@ class DepthControllerNode(Node):
         self._last_cmd_stamp = None   # ns
         self._last_cmd = None
         self.steps = 0
+        self._state_warn, self._sp_warn = Throttle(2.0), Throttle(2.0)
         log = self.get_logger()
         qos_events = SubscriptionEventCallbacks(
             incompatible_qos=lambda e: log.error(f'incompatible QoS on a subscription: {e}'))
@@ -63,13 +72,18 @@ class DepthControllerNode(Node):
                                  event_callbacks=qos_events)
         self.create_subscription(DepthSetpoint, 'depth_setpoint', self._on_setpoint,
                                  CONTROL_QOS, event_callbacks=qos_events)
+        # Each periodic task runs on its timer and, when the executor is late with it (an
+        # input flood), from the input callbacks (runtime.Periodic).
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep or self.event:
-            self.create_timer(min(0.05, settings.watchdog_timeout / 4.0), self._watchdog,
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            loop = Periodic(min(0.05, settings.watchdog_timeout / 4.0), self._watchdog)
+            self.create_timer(loop.period, loop.from_timer, clock=steady)
         else:
-            self.create_timer(self.dt, self._on_timer)
-        self.create_timer(p['diagnostics_period'], self._publish_diagnostics,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+            loop = Periodic(self.dt, self._on_timer)
+            self.create_timer(self.dt, loop.from_timer)
+        diag = Periodic(p['diagnostics_period'], self._publish_diagnostics)
+        self.create_timer(diag.period, diag.from_timer, clock=steady)
+        self.periodic = (loop, diag)
         log.info(f'mode {cfg.mode}, {p["rate_hz"]} Hz, trigger {p["trigger"]}')
 
     def _apply(self, built):
@@ -78,7 +92,12 @@ class DepthControllerNode(Node):
         self.get_logger().info(f'parameters updated (mode {cfg.mode})')
 
     # -- inputs ----------------------------------------------------------------------------
+    def _poll(self):
+        for task in self.periodic:
+            task.poll()
+
     def _on_state(self, msg):
+        self._poll()
         stamp = stamp_to_sec(msg.header.stamp)
         stamp_ns = stamp_to_ns(msg.header.stamp)
         if self.lockstep and stamp_ns == self._last_cmd_stamp and self._last_cmd is not None:
@@ -91,7 +110,8 @@ class DepthControllerNode(Node):
         reason = self.autopilot.on_state(stamp, msg.depth, msg.depth_rate, msg.pitch,
                                          msg.pitch_rate, time.monotonic(), age)
         if reason:
-            self.get_logger().warn(f'state rejected: {reason}', throttle_duration_sec=2.0)
+            if self._state_warn.ready():
+                self.get_logger().warn(f'state rejected: {reason}')
             return
         if self.lockstep:
             self._answer(self.pairing.offer_state(stamp_ns), msg.header.stamp)
@@ -99,10 +119,12 @@ class DepthControllerNode(Node):
             self._control(self.get_clock().now().to_msg())
 
     def _on_setpoint(self, msg):
+        self._poll()
         reason = self.autopilot.on_setpoint(msg.depth, msg.depth_rate if msg.has_depth_rate
                                             else None, time.monotonic())
         if reason:
-            self.get_logger().warn(f'setpoint refused: {reason}', throttle_duration_sec=2.0)
+            if self._sp_warn.ready():
+                self.get_logger().warn(f'setpoint refused: {reason}')
             return
         if self.lockstep:
             self._answer(self.pairing.offer_setpoint(stamp_to_ns(msg.header.stamp)))

@@ -6,9 +6,16 @@ Nodes spin on rclpy's EventsExecutor (rclpy.experimental, C++ event queue): in t
 simulation-time lockstep it is about five times faster than the SingleThreadedExecutor with
 all nodes in one process, and about 1.8 times with a process each.
 ``AUV_EXECUTOR=single`` selects the SingleThreadedExecutor instead.
+
+The EventsExecutor runs callbacks in arrival order from one queue: a flood on one subscription
+delays the timers behind it for as long as the backlog lasts (seconds at 10 kHz). A
+``Periodic`` task is therefore run by its timer and, when that timer is late, by whichever
+input callback runs first (``poll``): the control step and the watchdog hold their period
+under any input rate.
 """
 
 import os
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -18,8 +25,8 @@ from rclpy.time import Time
 from auv_depth_control.exceptions import StartupError
 from auv_depth_control.parameters.ros import exit_on_bad_parameters
 
-__all__ = ['CONTROL_QOS', 'make_executor', 'ns_to_stamp', 'run_node', 'sec_to_stamp',
-           'split_ros_args', 'stamp_to_ns', 'stamp_to_sec']
+__all__ = ['CONTROL_QOS', 'make_executor', 'ns_to_stamp', 'Periodic', 'run_node', 'sec_to_stamp',
+           'split_ros_args', 'stamp_to_ns', 'stamp_to_sec', 'Throttle']
 
 # Reliable, keep last 100: a reliable publisher matches reliable and best-effort subscribers,
 # and a reliable reader (a recorder, a plot) that falls up to 100 samples behind loses none.
@@ -41,6 +48,55 @@ def sec_to_stamp(t):
 
 def ns_to_stamp(ns):
     return Time(nanoseconds=ns).to_msg()
+
+
+class Periodic:
+    """``fn()`` every ``period`` s of the steady clock: call ``from_timer`` from a timer of
+    that period and ``poll`` from the input callbacks. A run that the timer is late for (by a
+    quarter period) is made by ``poll``; the timer's late tick is then skipped, so ``fn`` never
+    runs twice within half a period."""
+
+    def __init__(self, period, fn, clock=time.monotonic):
+        self.period, self.fn, self.clock = period, fn, clock
+        self.next = None     # steady time the next run is due
+        self.runs = 0
+
+    def from_timer(self):
+        now = self.clock()
+        if self.next is not None and now < self.next - 0.5 * self.period:
+            return   # poll() already made this run
+        self._run(now)
+
+    def poll(self):
+        if self.next is not None and self.clock() >= self.next + 0.25 * self.period:
+            self._run(self.clock())
+
+    def _run(self, now):
+        self.next = now + self.period if self.next is None or now > self.next + self.period \
+            else self.next + self.period
+        self.runs += 1
+        self.fn()
+
+
+class Throttle:
+    """``if throttle.ready(): logger.warn(...)``: at most one message per ``period`` s (steady).
+
+    rclpy's ``throttle_duration_sec`` decides only after finding the caller's frame and source
+    line (about 0.9 ms a call here): at a 10 kHz input that alone saturates the executor.
+    This check costs well under a microsecond; ``suppressed`` counts the calls it swallowed."""
+
+    def __init__(self, period=2.0, clock=time.monotonic):
+        self.period, self.clock = period, clock
+        self._last = None
+        self.suppressed = 0
+
+    def ready(self):
+        now = self.clock()
+        if self._last is not None and now - self._last < self.period:
+            self.suppressed += 1
+            return False
+        self._last = now
+        return True
 
 
 def make_executor(context=None):
