@@ -210,6 +210,13 @@
     # timer/event trigger: a state whose stamp is older than this on arrival (clock of the node) is
     # rejected, s (0 = off)
     state.max_age: 0.0
+    # timer/event trigger: a state stamped more than this ahead of the clock of the node is
+    # rejected, s (0 = off)
+    state.max_future: 0.5
+    # a state stamped more than this before the last accepted one means the clock went back
+    # (restarted simulation): accepted, the loops re-initialised bumplessly, s (0 = never: such
+    # samples are rejected)
+    state.time_jump: 1.0
     # a measurement that does not change for this long is treated as stale, s (0 = off)
     state.frozen_timeout: 0.0
     # setpoints are clamped to at least this, m

@@ -8,6 +8,12 @@ the node in its own process started from the path `ros2 run` uses:
   the largest gap between two commands from flood start + 0.7 s to its end (before the fix:
   1.1-2.6 s, rclpy's throttled logging of each rejected sample cost 0.9 ms and the
   EventsExecutor's timers waited behind the backlog).
+- future stamp: one sample stamped an hour ahead never locks the sensor out (rejected by
+  ``state.max_future``; with that check off, the next good sample is a time jump back).
+- time going back: the plant restarted at t = 0 in simulation-time lockstep; the controller
+  re-initialises and the new run goes on.
+- ``use_sim_time`` at run time is refused; a loop whose clock stopped is an ERROR in
+  /diagnostics (judged on the steady clock from the controller's own output).
 """
 
 import os
@@ -17,12 +23,18 @@ import threading
 import time
 
 from ament_index_python.packages import get_package_prefix
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 from rclpy.node import Node
-from ros_helpers import AUTOPILOT_YAML, params_args, REPO, wait_for
+from rclpy.parameter import Parameter
+from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, REPO, wait_for
+from rosgraph_msgs.msg import Clock
 
-from auv_depth_control.runtime import CONTROL_QOS, Periodic, Throttle
+from auv_depth_control.controller_node import DepthControllerNode
+from auv_depth_control.runtime import CONTROL_QOS, Periodic, sec_to_stamp, Throttle
+from auv_depth_control.setpoint_node import SetpointNode
 from auv_interfaces.msg import DepthPlaneState, DepthSetpoint, SternPlaneCommand
+from auv_plant_sim.plant_sim_node import PlantSimNode
 
 pytestmark = pytest.mark.timing
 
@@ -38,10 +50,15 @@ def executable(package, name):
 class Probe(Node):
     """Feeds a plausible 50 Hz state and a 10 Hz setpoint; records command arrival times."""
 
-    def __init__(self, context):
-        super().__init__('probe', context=context)
+    def __init__(self, context, **kwargs):
+        super().__init__('probe', context=context, **kwargs)
         self.cmd_times = []
         self.state_on = True
+        self.depth = 5.0
+        self.clock_on = False
+        self.diag = []
+        self.clock_pub = self.create_publisher(Clock, '/clock', 10)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, 10)
         self.state_pub = self.create_publisher(DepthPlaneState, 'state', CONTROL_QOS)
         self.sp_pub = self.create_publisher(DepthSetpoint, 'depth_setpoint', CONTROL_QOS)
         self.create_subscription(SternPlaneCommand, 'delta_s_cmd',
@@ -52,9 +69,15 @@ class Probe(Node):
     def _state(self):
         if not self.state_on:
             return
+        self.publish_state(self.get_clock().now().to_msg())
+
+    def publish_state(self, stamp):
+        if self.clock_on:
+            self.clock_pub.publish(Clock(clock=stamp))
         m = DepthPlaneState()
-        m.header.stamp = self.get_clock().now().to_msg()
-        m.depth = 5.0
+        m.header.stamp = stamp
+        m.depth = self.depth
+        self.depth += 1e-3
         self.state_pub.publish(m)
 
     def _setpoint(self):
@@ -148,3 +171,111 @@ def test_throttle_passes_one_call_per_period():
     clock.t = 2.0
     assert th.ready()
     assert th.suppressed == 1
+
+
+@pytest.mark.parametrize('max_future', [0.5, 0.0])
+def test_one_future_stamp_never_locks_the_sensor_out(ros_context, executor, max_future):
+    """A sample stamped an hour ahead: the next good sample is accepted within 0.1 s (before
+    the fix: every later sample refused for the hour). With ``state.max_future`` on it is
+    rejected; off, it is accepted and the next good sample counts as a time jump."""
+    probe = Probe(ros_context)
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
+        AUTOPILOT_YAML, overrides=[f'state.max_future:={max_future}']))
+    for n in (probe, ctrl):
+        executor.add_node(n)
+    ap = ctrl.autopilot
+    assert wait_for(lambda: ap.has_state and ap.has_setpoint, 10.0, executor)
+    now = probe.get_clock().now().nanoseconds * 1e-9
+    probe.publish_state(sec_to_stamp(now + 3600.0))
+    t_bad = time.monotonic()
+    assert wait_for(lambda: ap.rejected_state + ap.time_jumps >= 1, 2.0, executor)
+    assert wait_for(lambda: ap.state.stamp < now + 1.0 and ap.state.stamp > now, 2.0,
+                    executor), 'sensor locked out by one future stamp'
+    recovered = time.monotonic() - t_bad
+    print(f'max_future {max_future}: next good sample accepted {recovered * 1e3:.0f} ms after'
+          ' the future stamp')
+    assert recovered < 0.1 + 0.2   # one state period (20 ms) + scheduling on a loaded machine
+    assert (ap.time_jumps == 0) == (max_future > 0.0)
+    stamp0 = ap.state.stamp
+    assert wait_for(lambda: ap.state.stamp > stamp0 + 0.5, 2.0, executor), 'no later samples'
+
+
+def test_restarted_simulation_is_followed(ros_context, executor):
+    """Lockstep: run the plant to t = 3 s, destroy it, start a new one (its clock restarts at
+    0): the controller re-initialises and the new run reaches t = 3 s (before the fix it refused
+    every new state: the new plant waited for ever for its first command)."""
+    over = ['plant_sim:sim.duration:=3.0', 'plant_sim:sim.lockstep_timeout:=0.2']
+    args = params_args(AUTOPILOT_YAML, LOCKSTEP_YAML, overrides=over)
+    sp = SetpointNode(context=ros_context, cli_args=args)
+    ctrl = DepthControllerNode(context=ros_context, cli_args=args)
+    plant = PlantSimNode(context=ros_context, cli_args=args)
+    for n in (sp, ctrl, plant):
+        executor.add_node(n)
+    assert wait_for(lambda: plant.done, 60.0, executor), 'first run did not finish'
+    executor.remove_node(plant)
+    plant.destroy_node()
+    plant = PlantSimNode(context=ros_context, cli_args=args)
+    executor.add_node(plant)
+    t0 = time.monotonic()
+    assert wait_for(lambda: plant.commands_received > 0, 10.0, executor), \
+        'the controller never answered the restarted plant'
+    first = time.monotonic() - t0
+    assert wait_for(lambda: plant.done, 60.0, executor), 'second run did not finish'
+    print(f'restarted plant: first command after {first:.2f} s (discovery included), '
+          f'time jumps seen {ctrl.autopilot.time_jumps}')
+    assert ctrl.autopilot.time_jumps == 1
+    assert plant.commands_received >= 150
+
+
+def test_use_sim_time_at_run_time_is_refused(ros_context, executor):
+    """Switching the clock of a running controller would stop its timer: refused."""
+    probe = Probe(ros_context)
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
+    for n in (probe, ctrl):
+        executor.add_node(n)
+    assert wait_for(lambda: len(probe.cmd_times) > 10, 10.0, executor)
+    res = ctrl.set_parameters([Parameter('use_sim_time', value=True)])[0]
+    assert not res.successful and 'use_sim_time' in res.reason
+    n0 = len(probe.cmd_times)
+    assert wait_for(lambda: len(probe.cmd_times) > n0 + 10, 2.0, executor), 'loop stopped'
+
+
+def test_a_stopped_loop_is_an_error_in_diagnostics(ros_context, executor):
+    """Simulation time that stops (no more /clock) while the state keeps coming: the timer
+    loop stops; /diagnostics says ERROR 'no command sent' within the watchdog timeout plus
+    two diagnostics periods (before the fix: OK 'ok' for ever)."""
+    probe = Probe(ros_context, parameter_overrides=[Parameter('use_sim_time', value=True)])
+    probe.clock_on = True
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
+        AUTOPILOT_YAML, overrides=['use_sim_time:=true', 'diagnostics_period:=0.1']))
+    for n in (probe, ctrl):
+        executor.add_node(n)
+    # The probe's own clock follows /clock: drive it from wall time until the loop runs.
+    t_sim = [1.0]
+
+    def tick():
+        t_sim[0] += 0.02
+        probe.publish_state(sec_to_stamp(t_sim[0]))
+    probe.state_on = False
+    timer = probe.create_timer(0.02, tick, clock=Clock_steady())
+    assert wait_for(lambda: len(probe.cmd_times) > 10, 10.0, executor), 'no control'
+    assert wait_for(lambda: _level(probe) in (DiagnosticStatus.OK, DiagnosticStatus.WARN), 5.0,
+                    executor), probe.diag[-1:]
+    probe.clock_on = False      # time stops; the (stale-stamped) state keeps coming
+    t_stop = time.monotonic()
+    assert wait_for(lambda: _level(probe) == DiagnosticStatus.ERROR, 3.0, executor), \
+        'diagnostics still OK with no command'
+    print(f'stopped loop reported after {time.monotonic() - t_stop:.2f} s: '
+          f'{probe.diag[-1].status[0].message}')
+    assert 'no command sent' in probe.diag[-1].status[0].message
+    probe.destroy_timer(timer)
+
+
+def Clock_steady():
+    from rclpy.clock import Clock as RosClock
+    from rclpy.clock import ClockType
+    return RosClock(clock_type=ClockType.STEADY_TIME)
+
+
+def _level(probe):
+    return probe.diag[-1].status[0].level if probe.diag else None

@@ -4,9 +4,15 @@ The ``depth_controller`` node and the replay check both drive this class, so a r
 goes through exactly what ran on the vehicle.
 
 - A state sample is rejected (counted, never fed to the loop) when a value is NaN/inf or
-  outside the physical range, when its stamp is not newer than the last accepted one
-  (duplicate, reordered or going back), or when the depth has not changed for longer than
-  ``frozen_timeout`` (a frozen sensor; then the data counts as stale).
+  outside the physical range, when its stamp is more than ``state_max_future`` ahead of the
+  node's clock (a future stamp would otherwise lock out every later sample), when its stamp is
+  not newer than the last accepted one (duplicate or reordered), or when the depth has not
+  changed for longer than ``frozen_timeout`` (a frozen sensor; then the data counts as stale).
+- Time going back by more than ``state_time_jump`` (a simulation restarted at t = 0, a clock
+  reset) is a new time base, not a reordered sample: the sample is accepted, the loops are
+  re-initialised bumplessly (``DualLoopController.hold`` at the last command: no stale
+  integral or derivative state, the command continues from where it was within the rate
+  limit) and ``time_jumps`` counts it. So one bad stamp blocks no later sample.
 - A setpoint is refused when NaN/inf, and clamped to [setpoint_min_depth, setpoint_max_depth]
   (counted and reported) otherwise.
 - Watchdog: when no accepted state or setpoint arrived for ``watchdog_timeout`` (arrival time,
@@ -63,6 +69,7 @@ class Autopilot:
         self.rejected_setpoint = 0
         self.clamped_setpoint = 0
         self.stale_events = 0
+        self.time_jumps = 0
         self._state = None        # (stamp, depth, depth_rate, pitch, pitch_rate)
         self._state_arrival = None
         self._sp = None           # (depth, depth_rate, clamped)
@@ -86,15 +93,21 @@ class Autopilot:
             reason = 'non-finite state'
         elif s.state_max_age > 0.0 and age is not None and age > s.state_max_age:
             reason = f'state {age:.3f} s old on arrival (more than {s.state_max_age} s)'
+        elif s.state_max_future > 0.0 and age is not None and -age > s.state_max_future:
+            reason = (f'stamp {-age:.3f} s in the future (more than {s.state_max_future} s '
+                      'ahead of the clock)')
         elif not s.state_min_depth <= depth <= s.state_max_depth:
             reason = f'depth {depth:.3f} m outside [{s.state_min_depth}, {s.state_max_depth}]'
         elif abs(pitch) > s.state_max_abs_pitch:
             reason = f'pitch {pitch:.3f} rad beyond {s.state_max_abs_pitch}'
-        elif self._state is not None and stamp <= self._state[0]:
+        elif self._state is not None and stamp <= self._state[0] and not (
+                s.state_time_jump > 0.0 and self._state[0] - stamp > s.state_time_jump):
             reason = 'stamp not newer than the last accepted state (duplicate or reordered)'
         if reason:
             self.rejected_state += 1
             return reason
+        if self._state is not None and stamp <= self._state[0]:
+            self._time_jump()
         if s.frozen_timeout > 0.0 and self._state is not None and depth == self._state[1]:
             if self._frozen_since is None:
                 self._frozen_since = self._state[0]
@@ -107,6 +120,13 @@ class Autopilot:
         self._state = StateSample(*vals)
         self._state_arrival = arrival
         return ''
+
+    def _time_jump(self):
+        """Time went back: forget the old time base, re-initialise the loops bumplessly."""
+        self.time_jumps += 1
+        self._state = None
+        self._frozen_since = None
+        self.ctrl.hold(self.ctrl.last.delta_s)
 
     def on_setpoint(self, depth, depth_rate, arrival):
         """Offer a setpoint; returns '' when accepted (possibly clamped), else the reason."""

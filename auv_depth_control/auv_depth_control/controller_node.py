@@ -16,6 +16,7 @@ goes stale, and control resumes by itself.
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -58,6 +59,7 @@ class DepthControllerNode(Node):
         self._last_cmd_stamp = None   # ns
         self._last_cmd = None
         self.steps = 0
+        self._last_cmd_mono = None   # steady time of the last command sent
         self._state_warn, self._sp_warn = Throttle(2.0), Throttle(2.0)
         log = self.get_logger()
         qos_events = SubscriptionEventCallbacks(
@@ -78,13 +80,26 @@ class DepthControllerNode(Node):
         if self.lockstep or self.event:
             loop = Periodic(min(0.05, settings.watchdog_timeout / 4.0), self._watchdog)
             self.create_timer(loop.period, loop.from_timer, clock=steady)
-        else:
-            loop = Periodic(self.dt, self._on_timer)
+        else:   # on the node's clock, as the timer (simulation time when use_sim_time)
+            loop = Periodic(self.dt, self._on_timer,
+                            clock=lambda: self.get_clock().now().nanoseconds * 1e-9)
             self.create_timer(self.dt, loop.from_timer)
         diag = Periodic(p['diagnostics_period'], self._publish_diagnostics)
         self.create_timer(diag.period, diag.from_timer, clock=steady)
         self.periodic = (loop, diag)
+        self._use_sim_time = bool(self.get_parameter('use_sim_time').value)
+        self.add_on_set_parameters_callback(self._refuse_clock_change)
         log.info(f'mode {cfg.mode}, {p["rate_hz"]} Hz, trigger {p["trigger"]}')
+
+    def _refuse_clock_change(self, params):
+        # A clock change at run time would stop a timer-driven loop (no /clock yet) while
+        # the last status still says ok: the clock is chosen at start.
+        for p in params:
+            if p.name == 'use_sim_time' and bool(p.value) != self._use_sim_time:
+                return SetParametersResult(
+                    successful=False, reason='use_sim_time: set it at start (--ros-args -p '
+                    'use_sim_time:=true), not at run time')
+        return SetParametersResult(successful=True)
 
     def _apply(self, built):
         cfg, settings = built
@@ -107,12 +122,20 @@ class DepthControllerNode(Node):
             return   # re-sent while we wait for its setpoint
         age = None if self.lockstep else \
             self.get_clock().now().nanoseconds * 1e-9 - stamp
+        jumps = self.autopilot.time_jumps
         reason = self.autopilot.on_state(stamp, msg.depth, msg.depth_rate, msg.pitch,
                                          msg.pitch_rate, time.monotonic(), age)
         if reason:
             if self._state_warn.ready():
                 self.get_logger().warn(f'state rejected: {reason}')
             return
+        if self.autopilot.time_jumps != jumps:
+            self.get_logger().warn(f'time went back to {stamp:.3f} s (restarted simulation or '
+                                   'clock reset): loops re-initialised, control goes on')
+            if self.lockstep:   # a setpoint of the new time base may already be in
+                sp, self.pairing = self.pairing.setpoint_stamp, LockstepPairing()
+                self.pairing.setpoint_stamp = sp if sp == stamp_ns else None
+                self._last_cmd_stamp = None
         if self.lockstep:
             self._answer(self.pairing.offer_state(stamp_ns), msg.header.stamp)
         elif self.event:
@@ -164,6 +187,7 @@ class DepthControllerNode(Node):
         cmd.header.stamp = stamp
         cmd.delta_s = r.delta_s
         self.cmd_pub.publish(cmd)
+        self._last_cmd_mono = time.monotonic()
         self._last_cmd_stamp, self._last_cmd = stamp_to_ns(stamp), cmd
         self.state_pub.publish(self._state_msg(stamp, r))
 
@@ -191,8 +215,14 @@ class DepthControllerNode(Node):
         a, r = self.autopilot, self.status
         st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: depth autopilot',
                               hardware_id='auv')
+        silent = None if self._last_cmd_mono is None else time.monotonic() - self._last_cmd_mono
         if r is None:
             st.level, st.message = DiagnosticStatus.ERROR, 'no control step yet'
+        elif silent > a.settings.watchdog_timeout:
+            # Judged on the steady clock: a loop that stopped (a timer on a clock that does
+            # not run) is an error whatever the last step said.
+            st.level = DiagnosticStatus.ERROR
+            st.message = f'no command sent for {silent:.2f} s'
         else:
             st.level = _LEVEL[r.status]
             if r.status == ERROR:
@@ -208,6 +238,7 @@ class DepthControllerNode(Node):
             ('rejected_state_samples', a.rejected_state),
             ('rejected_setpoints', a.rejected_setpoint),
             ('clamped_setpoints', a.clamped_setpoint), ('stale_events', a.stale_events),
+            ('time_jumps', a.time_jumps),
             ('delta_s', r.delta_s if r else 'n/a'))]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()

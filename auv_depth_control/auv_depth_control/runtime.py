@@ -51,10 +51,10 @@ def ns_to_stamp(ns):
 
 
 class Periodic:
-    """``fn()`` every ``period`` s of the steady clock: call ``from_timer`` from a timer of
-    that period and ``poll`` from the input callbacks. A run that the timer is late for (by a
-    quarter period) is made by ``poll``; the timer's late tick is then skipped, so ``fn`` never
-    runs twice within half a period."""
+    """``fn()`` every ``period`` s of ``clock`` (the timer's clock, in s): call ``from_timer``
+    from a timer of that period and ``poll`` from the input callbacks. A run that the timer is
+    late for (by a quarter period) is made by ``poll``; the timer's late tick is then skipped,
+    so ``fn`` never runs twice within half a period. A clock that went back restarts it."""
 
     def __init__(self, period, fn, clock=time.monotonic):
         self.period, self.fn, self.clock = period, fn, clock
@@ -63,7 +63,9 @@ class Periodic:
 
     def from_timer(self):
         now = self.clock()
-        if self.next is not None and now < self.next - 0.5 * self.period:
+        if self.next is not None and now < self.next - 1.5 * self.period:
+            self.next = None   # the clock went back (a restarted simulation): start again
+        elif self.next is not None and now < self.next - 0.5 * self.period:
             return   # poll() already made this run
         self._run(now)
 

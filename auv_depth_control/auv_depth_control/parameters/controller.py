@@ -93,6 +93,12 @@ CONTROLLER_PARAMS = (
     ParamSpec('state.max_abs_pitch', 1.5, 'a pitch beyond this is rejected, rad', 0.0, math.pi),
     ParamSpec('state.max_age', 0.0, 'timer/event trigger: a state whose stamp is older than '
               'this on arrival (clock of the node) is rejected, s (0 = off)', 0.0, INF),
+    ParamSpec('state.max_future', 0.5, 'timer/event trigger: a state stamped more than this '
+              'ahead of the clock of the node is rejected, s (0 = off)', 0.0, INF),
+    ParamSpec('state.time_jump', 1.0, 'a state stamped more than this before the last '
+              'accepted one means the clock went back (restarted simulation): accepted, the '
+              'loops re-initialised bumplessly, s (0 = never: such samples are rejected)',
+              0.0, INF),
     ParamSpec('state.frozen_timeout', 0.0, 'a measurement that does not change for this long '
               'is treated as stale, s (0 = off)', 0.0, INF),
     ParamSpec('setpoint.min_depth', 0.0, 'setpoints are clamped to at least this, m',
@@ -128,6 +134,8 @@ class NodeSettings:
     setpoint_min_depth: float
     setpoint_max_depth: float
     state_max_age: float = 0.0
+    state_max_future: float = 0.0
+    state_time_jump: float = 0.0
 
 
 def _pid(p, loop):
@@ -175,7 +183,8 @@ def controller_from_params(p):
         surfacing_pitch=p['failsafe.surfacing_pitch'], state_min_depth=p['state.min_depth'],
         state_max_depth=p['state.max_depth'], state_max_abs_pitch=p['state.max_abs_pitch'],
         frozen_timeout=p['state.frozen_timeout'], setpoint_min_depth=p['setpoint.min_depth'],
-        setpoint_max_depth=p['setpoint.max_depth'], state_max_age=p['state.max_age'])
+        setpoint_max_depth=p['setpoint.max_depth'], state_max_age=p['state.max_age'],
+        state_max_future=p['state.max_future'], state_time_jump=p['state.time_jump'])
     if abs(s.failsafe_delta_s) > cfg.delta_limit:
         raise ConfigError(f'failsafe.delta_s: |{s.failsafe_delta_s}| exceeds delta_limit '
                           f'{cfg.delta_limit}')
