@@ -16,7 +16,9 @@ Each recomputed delta_s is compared with the first recorded command of the same 
 when at least one command was compared, every step has its recorded command and the largest
 absolute difference is <= ``--tolerance`` (rad); 1 otherwise; 2 when the bag or the parameters
 cannot be used. Messages are decoded with a rosbags typestore made only from the definitions
-stored in the bag: auv_interfaces need not be installed.
+stored in the bag: auv_interfaces need not be installed. A message that does not decode
+(garbage bytes, a truncated record) is counted, skipped and named in one line of the report
+(topic, bag time, reason): the check goes on with the rest and fails.
 
 The recording must start before the controller's first step (a fresh Autopilot cannot
 reproduce a controller that already had history), and commands the live node sent from its
@@ -64,12 +66,15 @@ class ReplayResult:
     missing: int = 0              # steps without one
     unmatched_commands: int = 0   # recorded command stamps without a step (watchdog, ...)
     conflicting_stamps: int = 0   # stamps recorded with several different delta_s
+    bad_messages: int = 0         # messages that did not decode (skipped)
+    first_bad: str = ''           # the first of them: topic, bag time, reason
     max_abs_diff: float = 0.0
     worst_stamp: float = math.nan
     diffs: list = field(default_factory=list, repr=False)   # (stamp s, replayed, recorded)
 
     def passed(self, tolerance):
-        return self.compared > 0 and self.missing == 0 and self.max_abs_diff <= tolerance
+        return (self.compared > 0 and self.missing == 0 and self.bad_messages == 0
+                and self.max_abs_diff <= tolerance)
 
     def report(self, tolerance):
         verdict = 'PASS' if self.passed(tolerance) else 'FAIL'
@@ -82,6 +87,8 @@ class ReplayResult:
             f'stamps with conflicting commands {self.conflicting_stamps}',
             f'max |delta_s replayed - recorded| = {self.max_abs_diff:.3e} rad'
             + (f' at t = {self.worst_stamp:.3f} s' if self.compared else ''),
+            *([f'{self.bad_messages} messages could not be decoded and were skipped '
+               f'(first: {self.first_bad})'] if self.bad_messages else []),
             f'{verdict} (tolerance {tolerance:g} rad)'))
 
 
@@ -145,10 +152,18 @@ def replay_bag(bag, params, namespace=None):
                 replayed[stamp] = ap.step(_sec(stamp)).delta_s
                 res.steps += 1
 
-        for conn, _, data in reader.messages(conns):
+        for conn, t_bag, data in reader.messages(conns):
             role = role_of[conn.id]
-            m = store.deserialize_cdr(data, conn.msgtype)
-            stamp = _ns(m.header.stamp)
+            try:
+                m = store.deserialize_cdr(data, conn.msgtype)
+                stamp = _ns(m.header.stamp)
+            except Exception as e:   # noqa: BLE001 - any decoding failure of foreign bytes
+                res.bad_messages += 1
+                if not res.first_bad:
+                    reason = ' '.join(str(e).split()) or type(e).__name__
+                    res.first_bad = (f'{conn.topic} at bag time {t_bag * 1e-9:.9f} s, '
+                                     f'{len(data)} bytes: {type(e).__name__}: {reason}'[:300])
+                continue
             if role == 'command':
                 res.commands += 1
                 recorded.setdefault(stamp, []).append(m.delta_s)
