@@ -12,19 +12,31 @@ Subscribes ``delta_s_cmd`` (auv_interfaces/SternPlaneCommand, last value held) a
   three times (for ever before the first answer), then steps with the last command held (a
   dead controller does not stop the world). It starts once ``sim.wait_for_subscribers``
   subscribers take the state, a controller publishes delta_s_cmd and someone takes /clock.
+- Lossless recording in sim-time mode: every recorder (``recorder`` executable, BagRecorder)
+  publishes on ``recorder_progress`` the stamp of the last state it wrote (-1 s until it is
+  matched with every publisher). The plant starts once every recorder on that topic is
+  matched (at most ``sim.lockstep_timeout`` + 5 s after the other start conditions), steps
+  past t_k only while each recorder it sees on that topic has written the state of
+  t_{k - RECORDER_WINDOW} (a recorder that has sent nothing yet: once it has sent its first
+  progress), and ends a run only once they have all written its last state. The publishers'
+  history (100 samples, /clock included) is deeper than that window, so a recorder that falls
+  behind slows the simulation and loses nothing. A recorder silent for
+  ``sim.lockstep_timeout`` is no longer waited for (a dead recorder does not stop the world).
 """
 
 import time
 
 from rclpy.node import Node
-from rclpy.qos import qos_profile_system_default
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header
 
 from auv_depth_control.parameters.ros import ParameterSet
 from auv_depth_control.runtime import CONTROL_QOS, run_node, sec_to_stamp, stamp_to_sec
 from auv_interfaces.msg import DepthPlaneState, SternPlaneCommand
 from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
 from auv_plant_sim.simulator import DepthPlanePlant
+
+RECORDER_WINDOW = 10   # steps a recorder may lag behind the plant (< the history of 100)
 
 
 class PlantSimNode(Node):
@@ -52,7 +64,15 @@ class PlantSimNode(Node):
                                  CONTROL_QOS)
         self.done = False
         if self.sim_mode:
-            self.clock_pub = self.create_publisher(Clock, '/clock', qos_profile_system_default)
+            # Reliable, keep last 100 (not the system default's 10): a recorder behind by up
+            # to RECORDER_WINDOW steps still gets every tick.
+            self.clock_pub = self.create_publisher(Clock, '/clock', CONTROL_QOS)
+            self.recorders = {}   # recorder name -> [last state stamp written (s), wall time]
+            self._deferred = None   # wall time an advance started waiting for the recorders
+            self._start_wait = None
+            self.finished = False   # sim.duration reached (done once the recorders have it)
+            self.create_subscription(Header, 'recorder_progress', self._on_progress,
+                                     CONTROL_QOS)
             self._sent_wall = time.monotonic()
             self._resends = 0
             self._wait_for = p['sim.wait_for_subscribers']
@@ -86,16 +106,74 @@ class PlantSimNode(Node):
         self.state_pub.publish(msg)
 
     def _advance(self):
+        if self.finished:
+            return
+        if self.sim_mode and not self._recorders_ready(self.plant.t - RECORDER_WINDOW
+                                                       * self.period):
+            return   # _on_progress or _lockstep_watch advances once they caught up
+        self._deferred = None
         for _ in range(self.substeps):
             self.plant.step(self.command)
         if self.duration > 0.0 and self.plant.t >= self.duration - 1e-9:
-            self.done = True
+            if self.sim_mode:
+                self.finished = True
+            else:
+                self.done = True
             wall = time.monotonic() - self._start_wall
             self.get_logger().info(f'{self.plant.t:.2f} s simulated in {wall:.2f} s wall '
                                    f'({self.plant.t / wall:.1f}x real time)')
         self._publish()
         self._sent_wall = time.monotonic()
         self._resends = 0
+
+    # -- recorders (sim-time mode) -------------------------------------------------------------
+    def _on_progress(self, msg):
+        self.recorders[msg.frame_id] = [stamp_to_sec(msg.stamp), time.monotonic()]
+        if self._deferred is not None:
+            self._advance()
+        elif self.finished and not self.done:
+            self._check_finished()
+
+    def _recorders_ready(self, t):
+        """Every live recorder has written the state stamped ``t`` (s); else the advance
+        waits (from now: ``self._deferred``) at most ``sim.lockstep_timeout`` per recorder."""
+        now = time.monotonic()
+        live = {k: v for k, v in self.recorders.items()
+                if now - v[1] < self.lockstep_timeout}
+        behind = [k for k, (stamp, _) in live.items() if stamp < t - 0.5 * self.plant.dt]
+        unknown = self.count_publishers('recorder_progress') > len(self.recorders)
+        if not behind and not (unknown and t >= 0.0):
+            return True
+        if self._deferred is None:
+            self._deferred = now
+        elif now - self._deferred > self.lockstep_timeout:
+            self.get_logger().warn(f'recorder(s) {behind or "not yet reporting"} silent for '
+                                   f'{self.lockstep_timeout} s at t={self.plant.t:.3f} s: '
+                                   'stepping on', throttle_duration_sec=5.0)
+            for k in behind:
+                self.recorders[k][1] = -1e9   # no longer waited for until it reports again
+            if unknown:
+                self.recorders.setdefault(f'unknown@{now}', [1e18, -1e9])
+            return True
+        return False
+
+    def _check_finished(self):
+        if self._recorders_ready(self.plant.t):
+            self.done = True
+        self._deferred = None if self.done else self._deferred
+
+    def _recorders_matched(self):
+        """Start condition: every recorder seen on recorder_progress reports matched."""
+        ready = sum(v[0] >= 0.0 for v in self.recorders.values())
+        if ready >= self.count_publishers('recorder_progress'):
+            return True
+        if self._start_wait is None:
+            self._start_wait = time.monotonic()
+        if time.monotonic() - self._start_wait > self.lockstep_timeout + 5.0:
+            self.get_logger().warn('starting without every recorder matched: the bag may miss '
+                                   'the first messages')
+            return True
+        return False
 
     def _on_command(self, msg):
         self.command = msg.delta_s
@@ -104,7 +182,7 @@ class PlantSimNode(Node):
         if self._timed_out:
             self._timed_out = False
             self.get_logger().info('commands back')
-        if self.sim_mode and self.started and not self.done:
+        if self.sim_mode and self.started and not self.finished and self._deferred is None:
             # Only the command for the state just published advances the lockstep.
             if abs(stamp_to_sec(msg.header.stamp) - self.plant.t) < 0.5 * self.plant.dt:
                 self._advance()
@@ -114,7 +192,8 @@ class PlantSimNode(Node):
             if self._wait_for == 0 or (
                     self.state_pub.get_subscription_count() >= self._wait_for
                     and self.count_publishers('delta_s_cmd') >= 1
-                    and self.clock_pub.get_subscription_count() >= 1):
+                    and self.clock_pub.get_subscription_count() >= 1
+                    and self._recorders_matched()):
                 self.started = True
                 self._start_wall = time.monotonic()
                 self._publish()
@@ -122,6 +201,13 @@ class PlantSimNode(Node):
             return
         # Before the first answer, offer t_0 again every 0.1 s (a setpoint or /clock subscriber
         # may still be matching); after it, wait the full lockstep timeout.
+        if self.finished:
+            if not self.done:
+                self._check_finished()
+            return
+        if self._deferred is not None:
+            self._advance()   # still waiting for a recorder (or its timeout)
+            return
         wait = self.lockstep_timeout if self.commands_received else min(0.1, self.lockstep_timeout)
         if self.done or time.monotonic() - self._sent_wall < wait:
             return

@@ -5,9 +5,13 @@
 
 Default topics: ``state``, ``depth_setpoint``, ``delta_s_cmd``, ``controller_state`` (relative:
 resolved in the node's namespace, ``--ros-args -r __ns:=/auv1``), ``/diagnostics`` and
-``/clock``. A topic is subscribed as soon as the ROS graph shows it (publisher or subscriber),
-polled every ``--discovery-period``; the type comes from the graph and the subscription is raw
-(CDR bytes as they arrived, no per-type code). The bag is rosbag2 format 9 (sqlite3 schema 4,
+``/clock``. The default topics are all subscribed at once at start, with the type each one
+carries in the autopilot (``storage.EXPECTED_TYPES``), whatever the graph shows: a publisher
+of another type on one of them is warned about (once per topic and type) and not recorded.
+"Recording started" is logged once every wanted topic is subscribed. Other topics are
+subscribed as soon as the ROS graph shows them (publisher or subscriber), polled every
+``--discovery-period``, with the type from the graph. Subscriptions are raw (CDR bytes as they
+arrived, no per-type code). The bag is rosbag2 format 9 (sqlite3 schema 4,
 or MCAP with the ros2 profile) and stores each type's full ros2msg definition, nested types
 included, and its RIHS01 hash (the publisher's, from the graph), so a reader without
 auv_interfaces decodes it: checked with a rosbags typestore fed only from the bag and with
@@ -21,17 +25,30 @@ seen before it had publishers is subscribed reliable/volatile at once (so that a
 first message is not missed) and subscribed again if its publishers turn out to offer best
 effort only.
 
-Bag timestamp (``--stamp``): ``receive`` (default) = the reception time the middleware reports
+Lockstep handshake: the recorder publishes on ``recorder_progress`` (std_msgs/Header: its
+node name, the stamp of the last ``state`` it wrote) after each state it writes and every
+``--discovery-period``; the stamp is -1 s until each of its subscriptions is matched with every
+publisher of its type that the graph shows ("matched"). A simulation-time plant starts only
+once its recorders are matched and steps only while they keep up (see auv_plant_sim's
+plant_sim), so a sim-time run is recorded whole.
+
+Write errors (disk full, file-size limit, I/O error): one line on stderr and in the ROS log
+naming the bag and the reason, the bag closed as far as the storage allows (it opens: what was
+flushed before is readable), exit status 1 at once.
+
+Bag timestamp (``--stamp``): ``receive`` (default; ``header`` with ``--use-sim-time``) = the
+reception time the middleware reports
 (system clock); with ``--use-sim-time`` (= ``-p use_sim_time:=true``) = the node's ROS clock at
 the callback, i.e. simulation time from ``/clock``. ``header`` = the message's own stamp when its
 first field is a std_msgs/Header or builtin_interfaces/Time (``/clock`` included), receive time
 for other types; in a simulation this makes bag time exactly sim time.
 
 Closing: on SIGINT or SIGTERM (handlers of its own, not rclpy's, which would shut the context
-down at once) ``main`` stops spinning, writes what the middleware already delivered (until no
-message came for 50 ms, at most 2 s), then closes the bag: metadata.yaml, MCAP summary and
-footer. Further signals are ignored while it closes. Library use: ``BagRecorder.close()`` (or
-``destroy_node``); KeyboardInterrupt and ExternalShutdownException also end ``main`` cleanly.
+down at once) ``main`` stops spinning, writes what the middleware has already delivered (the
+callbacks ready now, no waiting for more: at most 0.2 s), then closes the bag: metadata.yaml,
+MCAP summary and footer. Further signals are ignored while it closes. Library use:
+``BagRecorder.close()`` (or ``destroy_node``); KeyboardInterrupt and ExternalShutdownException
+also end ``main`` cleanly.
 
 Loss after ``kill -9`` (nothing can run then): every message up to the last flush survives,
 the ones after it are lost, i.e. at most ``--flush-period`` (default 0.5 s) of data:
@@ -54,6 +71,7 @@ a machine loaded well beyond its two cores (the flush timer ran late).
 import argparse
 import datetime
 import signal
+import sqlite3
 import sys
 import time
 
@@ -65,6 +83,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosbags.rosbag2 import Writer, WriterError
+from std_msgs.msg import Header
 
 from auv_depth_control.bag.definitions import (
     has_leading_stamp,
@@ -75,15 +94,17 @@ from auv_depth_control.bag.definitions import (
 )
 from auv_depth_control.bag.storage import (
     DEFAULT_TOPICS,
+    EXPECTED_TYPES,
     flush_writer,
     qos_to_rosbags,
     STORAGES,
 )
 from auv_depth_control.exceptions import BagError
-from auv_depth_control.runtime import split_ros_args
+from auv_depth_control.runtime import CONTROL_QOS, split_ros_args
 
 __all__ = ['BagRecorder', 'main']
 STAMPS = ('receive', 'header')
+_WRITE_ERRORS = (OSError, sqlite3.Error, WriterError)
 
 
 class _Channel:
@@ -112,20 +133,31 @@ class BagRecorder(Node):
         if flush_period <= 0.0 or discovery_period <= 0.0 or queue_depth < 1:
             raise ValueError('flush_period and discovery_period must be > 0, queue_depth >= 1')
         self.stamp = stamp
+        self.output = output
         self.queue_depth = queue_depth
         self.wanted = {self.resolve_topic_name(t) for t in topics}
+        self.expected = {self.resolve_topic_name(t): EXPECTED_TYPES[t] for t in topics
+                         if t in EXPECTED_TYPES}
         self.channels = {}            # resolved topic name -> _Channel
         self.flushes = 0
+        self.error = None             # the write error that stopped the recording
+        self.started = False          # every wanted topic subscribed
         self._warned = set()
         self._failed = set()          # topics whose type cannot be recorded here
+        self._state_topic = self.resolve_topic_name('state')
+        self.matched = False          # every subscription matched with the graph's publishers
+        self._last_state_ns = 0
         self.writer = Writer(output, version=Writer.VERSION_LATEST,
                              storage_plugin=STORAGES[storage])
         self.writer.open()
+        self.progress_pub = self.create_publisher(Header, 'recorder_progress', CONTROL_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(discovery_period, self.discover, clock=steady)
         self.create_timer(flush_period, self.flush, clock=steady)
         self.get_logger().info(f'recording {sorted(self.wanted)} to {output} ({storage}, '
                                f'bag time: {stamp}{", sim time" if self._sim_time() else ""})')
+        for topic, type_name in sorted(self.expected.items()):   # all at once, no graph wait
+            self._try_subscribe(topic, type_name)
         self.discover()
 
     def _sim_time(self):
@@ -146,6 +178,14 @@ class BagRecorder(Node):
         for topic, types in self.get_topic_names_and_types():
             if topic in self.channels and self.channels[topic].adapt_qos:
                 self._adapt_qos(self.channels[topic])
+            if topic in self.channels:
+                for t in types:
+                    if t != self.channels[topic].type_name and (topic, t) not in self._warned:
+                        self._warned.add((topic, t))
+                        self.get_logger().warn(
+                            f'{topic}: a publisher or subscriber uses {t}; recording '
+                            f'{self.channels[topic].type_name} only (messages of {t} are '
+                            'not in the bag)')
             if topic not in self.wanted or topic in self.channels or not types:
                 continue
             if topic in self._failed:
@@ -154,11 +194,34 @@ class BagRecorder(Node):
                 self._warned.add(topic)
                 self.get_logger().warn(f'{topic} has several types {types}: recording '
                                        f'{types[0]} only')
-            try:
-                self._subscribe(topic, types[0])
-            except BagError as e:   # type not installed here, no definition found
-                self._failed.add(topic)
-                self.get_logger().error(f'cannot record {topic}: {e}')
+            self._try_subscribe(topic, types[0])
+        if not self.started and self.wanted <= set(self.channels) | self._failed:
+            self.started = True
+            self.get_logger().info(f'recording started: {len(self.channels)} topics '
+                                   'subscribed')
+        matched = all(ch.subscription.get_publisher_count() >= sum(
+            p.topic_type == ch.type_name for p in self.get_publishers_info_by_topic(topic))
+            for topic, ch in self.channels.items())
+        if matched and not self.matched:
+            self.get_logger().info('matched with every publisher in the graph')
+        self.matched = matched
+        self._progress()
+
+    def _progress(self):
+        """Tell a simulation-time plant how far the bag is (see the module docstring)."""
+        m = Header(frame_id=self.get_fully_qualified_name())
+        if self.matched:
+            m.stamp.sec, m.stamp.nanosec = divmod(self._last_state_ns, 1_000_000_000)
+        else:
+            m.stamp.sec = -1
+        self.progress_pub.publish(m)
+
+    def _try_subscribe(self, topic, type_name):
+        try:
+            self._subscribe(topic, type_name)
+        except BagError as e:   # type not installed here, no definition found
+            self._failed.add(topic)
+            self.get_logger().error(f'cannot record {topic}: {e}')
 
     def _qos_for(self, pubs):
         """Subscription QoS matching the publishers' offers (reliable when none yet)."""
@@ -211,39 +274,68 @@ class BagRecorder(Node):
         self.get_logger().info(f"re-subscribed {ch.topic} with the publishers' QoS")
 
     def _write(self, ch, data, info):
-        if self.writer is None:
+        if self.writer is None or self.error is not None:
             return
-        if ch.stamped:
-            t = leading_stamp_ns(data)
+        try:
+            stamp = leading_stamp_ns(data) if ch.stamped or ch.topic == self._state_topic \
+                else None
+        except BagError:
+            stamp = None
+        if ch.stamped and stamp is not None:
+            t = stamp
         elif self._sim_time():
             t = self.get_clock().now().nanoseconds
         else:
             t = info['received_timestamp']
-        self.writer.write(ch.connection, t, data)
+        try:
+            self.writer.write(ch.connection, t, data)
+        except _WRITE_ERRORS as e:
+            self._fail(e)
+            return
         ch.count += 1
+        if ch.topic == self._state_topic and stamp is not None:
+            self._last_state_ns = stamp
+            self._progress()
 
-    def drain(self, executor, quiet=0.05, limit=2.0):
-        """Spin until no message came for ``quiet`` s (at most ``limit`` s): what the
-        middleware already delivered is written before the bag closes."""
-        total = sum(self.counts.values())
-        start = changed = time.monotonic()
-        while time.monotonic() - changed < quiet and time.monotonic() - start < limit:
-            executor.spin_once(timeout_sec=quiet / 5.0)
-            if (now_total := sum(self.counts.values())) != total:
-                total, changed = now_total, time.monotonic()
+    def _fail(self, e):
+        reason = ' '.join(str(e).split()) or type(e).__name__
+        self.error = f'cannot write {self.output}: {reason}'
+        self.get_logger().error(f'{self.error}; recording stopped')
+
+    def drain(self, executor, limit=0.2):
+        """Write what the middleware has already delivered (the callbacks ready now, at
+        most ``limit`` s) before the bag closes; no waiting for more."""
+        start = time.monotonic()
+        idle = 0
+        while idle < 3 and time.monotonic() - start < limit and self.error is None:
+            total = sum(self.counts.values())
+            executor.spin_once(timeout_sec=0.0)
+            idle = idle + 1 if sum(self.counts.values()) == total else 0
 
     def flush(self):
         """Make everything received so far survive a kill -9."""
-        if self.writer is not None:
-            flush_writer(self.writer)
+        if self.writer is not None and self.error is None:
+            try:
+                flush_writer(self.writer)
+            except _WRITE_ERRORS as e:
+                self._fail(e)
+                return
             self.flushes += 1
 
     def close(self):
-        """Close the bag (metadata.yaml, MCAP summary); idempotent."""
+        """Close the bag (metadata.yaml, MCAP summary); idempotent. After a write error
+        it closes as far as the storage allows (a sqlite3 bag then opens from its .db3)."""
         writer, self.writer = self.writer, None
         if writer is None:
             return
-        writer.close()
+        try:
+            writer.close()
+        except _WRITE_ERRORS as e:
+            if self.error is None:
+                self._fail(e)
+            self.get_logger().error(f'bag {self.output} not closed completely: '
+                                    f'{" ".join(str(e).split())}')
+            return
         total = sum(c.count for c in self.channels.values())
         self.get_logger().info(f'bag closed: {total} messages '
                                + ', '.join(f'{t}: {c.count}' for t, c in
@@ -261,8 +353,9 @@ def _parser():
     p.add_argument('-s', '--storage', choices=sorted(STORAGES), default='sqlite3')
     p.add_argument('-t', '--topics', nargs='+', default=list(DEFAULT_TOPICS),
                    help='topics to record; relative names resolve in the node namespace')
-    p.add_argument('--stamp', choices=STAMPS, default='receive',
-                   help='bag timestamp: reception time, or the message header stamp')
+    p.add_argument('--stamp', choices=STAMPS, default=None,
+                   help='bag timestamp: reception time, or the message header stamp (default: '
+                   'receive; header with --use-sim-time)')
     p.add_argument('--use-sim-time', action='store_true',
                    help='receive time from the ROS clock following /clock')
     p.add_argument('--flush-period', type=float, default=0.5, metavar='S',
@@ -289,15 +382,16 @@ def main(args=None):
     try:
         overrides = ([Parameter('use_sim_time', Parameter.Type.BOOL, True)]
                      if opts.use_sim_time else [])
-        node = BagRecorder(output, topics=opts.topics, storage=opts.storage, stamp=opts.stamp,
+        stamp = opts.stamp or ('header' if opts.use_sim_time else 'receive')
+        node = BagRecorder(output, topics=opts.topics, storage=opts.storage, stamp=stamp,
                            flush_period=opts.flush_period,
                            discovery_period=opts.discovery_period,
                            queue_depth=opts.queue_depth, parameter_overrides=overrides)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while not stop and rclpy.ok():
+        while not stop and rclpy.ok() and node.error is None:
             executor.spin_once(timeout_sec=0.1)   # Python runs the handler between spins
-        if stop:
+        if stop and node.error is None:
             node.get_logger().info(f'{signal.Signals(stop[0]).name}: closing the bag')
             node.drain(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -312,6 +406,9 @@ def main(args=None):
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    if node is not None and node.error is not None:
+        print(f'recorder: {node.error}', file=sys.stderr)
+        return 1
     return 0
 
 

@@ -34,12 +34,21 @@ from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from auv_depth_control.bag.definitions import type_hash
 from auv_depth_control.exceptions import BagError
 
-__all__ = ['DEFAULT_TOPICS', 'STORAGES', 'qos_to_rosbags', 'qos_from_rosbags',
+__all__ = ['DEFAULT_TOPICS', 'EXPECTED_TYPES', 'STORAGES', 'qos_to_rosbags', 'qos_from_rosbags',
            'flush_writer', 'storage_file', 'open_reader', 'scan_mcap', 'reindex', 'bag_summary']
 
 # Topics of the autopilot; relative names resolve in the recorder's namespace.
 DEFAULT_TOPICS = ('state', 'depth_setpoint', 'delta_s_cmd', 'controller_state',
                   '/diagnostics', '/clock')
+# The type each default topic carries: subscribed at once, whatever the graph shows first.
+EXPECTED_TYPES = {
+    'state': 'auv_interfaces/msg/DepthPlaneState',
+    'depth_setpoint': 'auv_interfaces/msg/DepthSetpoint',
+    'delta_s_cmd': 'auv_interfaces/msg/SternPlaneCommand',
+    'controller_state': 'auv_interfaces/msg/ControllerState',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+    '/clock': 'rosgraph_msgs/msg/Clock',
+}
 STORAGES = {'sqlite3': StoragePlugin.SQLITE3, 'mcap': StoragePlugin.MCAP}
 _EXT = {'.db3': 'sqlite3', '.mcap': 'mcap'}
 _MCAP_MAGIC = b'\x89MCAP0\r\n'

@@ -1,0 +1,100 @@
+"""Lossless recording (issue 10): a simulation-time lockstep run recorded by the ``recorder``
+executable, with two more reliable readers on every topic, each node in its own process.
+
+Every step of every lockstep topic is in the bag: /clock, state, depth_setpoint, delta_s_cmd
+and controller_state each hold every stamp 0, 0.02, ..., DURATION (counted by stamp, once
+each). Before the fix 4.8-6.3 % of the steps were missing in a 10 min run (the plant waited
+only for the controller; the recorder fell behind and the publishers' history overwrote what
+it had not taken yet). ``AUV_RECORDING_DURATION`` sets the simulated time (CI: 60 s; the
+closing note's figure: 600 s).
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+
+from ament_index_python.packages import get_package_prefix
+import pytest
+from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, REPO
+from rosbags.highlevel import AnyReader
+
+DURATION = float(os.environ.get('AUV_RECORDING_DURATION', '60'))
+STEPS = int(round(DURATION * 50)) + 1
+LOCKSTEP_TOPICS = ('/clock', '/state', '/depth_setpoint', '/delta_s_cmd', '/controller_state')
+
+
+def executable(package, name):
+    return os.path.join(get_package_prefix(package), 'lib', package, name)
+
+
+def _env(domain_id):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+    env['PYTHONPATH'] = os.path.join(REPO, 'test') + os.pathsep + env.get('PYTHONPATH', '')
+    return env
+
+
+def stamps_by_topic(bag):
+    out = {t: [] for t in LOCKSTEP_TOPICS}
+    with AnyReader([Path(bag)]) as r:
+        for c, _, data in r.messages(connections=[c for c in r.connections
+                                                  if c.topic in out]):
+            m = r.deserialize(data, c.msgtype)
+            st = m.clock if c.topic == '/clock' else m.header.stamp
+            out[c.topic].append(st.sec * 10**9 + st.nanosec)
+    return out
+
+
+@pytest.mark.parametrize('storage', ['sqlite3'])
+def test_lockstep_recording_with_two_extra_readers_loses_nothing(tmp_path, domain_id, storage):
+    env = _env(domain_id)
+    bag = tmp_path / 'bag'
+    logs = []
+
+    def start(name, cmd):
+        log = open(tmp_path / f'{name}.log', 'w')
+        logs.append(log)
+        return subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
+
+    args = params_args(AUTOPILOT_YAML, LOCKSTEP_YAML, overrides=[
+        f'plant_sim:sim.duration:={DURATION}', 'plant_sim:sim.wait_for_subscribers:=4'])
+    # The recorder at the lowest CPU priority: on this 2-core machine it then falls behind
+    # the other five processes (before the fix: 11 % of the steps lost in 60 s).
+    procs = {
+        'recorder': start('recorder', ['nice', '-n', '19',
+                                       executable('auv_depth_control', 'recorder'),
+                                       '-o', str(bag), '-s', storage, '--stamp', 'header']),
+        'extra1': start('extra1', [sys.executable, os.path.join(REPO, 'test',
+                                                                'extra_subscriber.py'), 'x1']),
+        'extra2': start('extra2', [sys.executable, os.path.join(REPO, 'test',
+                                                                'extra_subscriber.py'), 'x2']),
+        'setpoint': start('setpoint', [executable('auv_depth_control', 'setpoint'), *args]),
+        'controller': start('controller', [executable('auv_depth_control', 'depth_controller'),
+                                           *args]),
+        'plant': start('plant', [executable('auv_plant_sim', 'plant_sim'), *args]),
+    }
+    try:
+        assert procs['plant'].wait(timeout=DURATION * 2 + 120) == 0
+        procs['recorder'].send_signal(signal.SIGINT)
+        assert procs['recorder'].wait(timeout=20) == 0
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+                try:
+                    p.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+        for log in logs:
+            log.close()
+    print((tmp_path / 'plant.log').read_text().strip().splitlines()[-1])
+    got = stamps_by_topic(bag)
+    want = set(range(0, STEPS * 20_000_000, 20_000_000))
+    lost = {t: len(want - set(v)) for t, v in got.items()}
+    dup = {t: len(v) - len(set(v)) for t, v in got.items()}
+    total = len(want) * len(LOCKSTEP_TOPICS)
+    print(f'{DURATION} s sim: lost {sum(lost.values())} of {total} '
+          f'({100 * sum(lost.values()) / total:.2f} %) {lost}, duplicates {dup}')
+    assert lost == {t: 0 for t in LOCKSTEP_TOPICS}
