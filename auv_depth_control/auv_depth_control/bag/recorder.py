@@ -237,8 +237,9 @@ class BagRecorder(Node):
                         else DurabilityPolicy.VOLATILE))
 
     def _subscribe(self, topic, type_name):
-        pubs = self.get_publishers_info_by_topic(topic)
-        ends = pubs or self.get_subscriptions_info_by_topic(topic)
+        pubs = [p for p in self.get_publishers_info_by_topic(topic) if p.topic_type == type_name]
+        ends = pubs or [s for s in self.get_subscriptions_info_by_topic(topic)
+                        if s.topic_type == type_name]
         msgdef = message_definition(type_name)
         msg_class = message_class(type_name)
         digest = next((str(e.topic_type_hash) for e in ends
@@ -261,7 +262,8 @@ class BagRecorder(Node):
         """The topic was subscribed (reliable, volatile) before it had publishers: once they
         appear, subscribe again if they offer best effort only (a reliable subscription
         would not match them)."""
-        pubs = self.get_publishers_info_by_topic(ch.topic)
+        pubs = [p for p in self.get_publishers_info_by_topic(ch.topic)
+                if p.topic_type == ch.type_name]
         if not pubs:
             return
         ch.adapt_qos = False
