@@ -28,7 +28,8 @@ effort only.
 Lockstep handshake: the recorder publishes on ``recorder_progress`` (std_msgs/Header: its
 node name, the stamp of the last ``state`` it wrote) after each state it writes and every
 ``--discovery-period``; the stamp is -1 s until each of its subscriptions is matched with every
-publisher of its type that the graph shows ("matched"). A simulation-time plant starts only
+publisher of its type that the graph shows, and each default topic but /diagnostics with one
+publisher at least ("matched"). A simulation-time plant starts only
 once its recorders are matched and steps only while they keep up (see auv_plant_sim's
 plant_sim), so a sim-time run is recorded whole.
 
@@ -145,6 +146,7 @@ class BagRecorder(Node):
         self._warned = set()
         self._failed = set()          # topics whose type cannot be recorded here
         self._state_topic = self.resolve_topic_name('state')
+        self._lockstep = {t for t in self.expected if not t.endswith('/diagnostics')}
         self.matched = False          # every subscription matched with the graph's publishers
         self._last_state_ns = 0
         self.writer = Writer(output, version=Writer.VERSION_LATEST,
@@ -199,8 +201,12 @@ class BagRecorder(Node):
             self.started = True
             self.get_logger().info(f'recording started: {len(self.channels)} topics '
                                    'subscribed')
-        matched = all(ch.subscription.get_publisher_count() >= sum(
-            p.topic_type == ch.type_name for p in self.get_publishers_info_by_topic(topic))
+        # Matched: each subscription with every publisher of its type that the graph shows,
+        # and each stamped autopilot topic with one at least (this recorder's graph may not
+        # show a publisher that the plant already sees).
+        matched = all(ch.subscription.get_publisher_count() >= max(
+            topic in self._lockstep, sum(p.topic_type == ch.type_name
+                                         for p in self.get_publishers_info_by_topic(topic)))
             for topic, ch in self.channels.items())
         if matched and not self.matched:
             self.get_logger().info('matched with every publisher in the graph')
