@@ -53,15 +53,16 @@
     initial.depth: 0.0
     # initial pitch, rad
     initial.pitch: 0.0
-    # |delta_s| limit, rad (0 = off)
-    actuator.limit: 0.0
+    # |delta_s| limit, rad (0 = the ideal actuator of the paper; commands beyond pi/2, the
+    # mechanical range, are refused whatever it is)
+    actuator.limit: 0.4
     # delta_s rate limit, rad/s (0 = off)
-    actuator.rate_limit: 0.0
+    actuator.rate_limit: 0.5
     # first-order actuator lag, s (0 = off)
-    actuator.time_constant: 0.0
+    actuator.time_constant: 0.1
     # wall-clock mode: with no command for this long, apply actuator.failsafe_command (the
     # actuator-side failsafe), s (0 = off)
-    actuator.command_timeout: 0.0
+    actuator.command_timeout: 0.5
     # stern-plane angle applied after the command timeout, rad
     actuator.failsafe_command: 0.0
     # depth sensor noise std, m

@@ -61,6 +61,12 @@ class Probe(Node):
         return t, np.array([self.state[k][0] for k in t]), np.array([self.cmd[k] for k in t])
 
 
+# The +10 m claim is the paper's, with its ideal actuator (the plant's defaults are a real
+# stern plane's since issue 10: 0.4 rad, 0.5 rad/s, 0.1 s lag).
+IDEAL_ACTUATOR = ('plant_sim:actuator.limit:=0.0', 'plant_sim:actuator.rate_limit:=0.0',
+                  'plant_sim:actuator.time_constant:=0.0')
+
+
 def _load(files, node, specs, overrides):
     values = load_yaml_params(files, node, specs)
     for o in overrides:   # 'node:name:=value', as given to --ros-args -p
@@ -105,7 +111,8 @@ def check_against_core(t, depth, delta, files, duration, mode, overrides=()):
 @pytest.mark.parametrize('mode', ['fuzzy_lead', 'pid'])
 def test_three_nodes_in_one_process_match_core(ros_context, executor, mode):
     """In one process, the lockstep run equals the core simulator's run step for step."""
-    over = [f'plant_sim:sim.duration:={DURATION}', f'depth_controller:mode:={mode}',
+    over = [*IDEAL_ACTUATOR, f'plant_sim:sim.duration:={DURATION}',
+            f'depth_controller:mode:={mode}',
             'plant_sim:sim.wait_for_subscribers:=2']
     args = params_args(AUTOPILOT_YAML, LOCKSTEP_YAML, overrides=over)
     probe = Probe(ros_context)
@@ -131,7 +138,8 @@ def executable(package, name):
 def test_three_processes_close_the_loop_over_dds(ros_context, executor, domain_id, tmp_path):
     """Each node in its own process, started as `ros2 run` would: the same run over DDS."""
     executor = make_executor(ros_context)   # EventsExecutor: the probe must keep up
-    over = [f'plant_sim:sim.duration:={DURATION}', 'plant_sim:sim.wait_for_subscribers:=2']
+    over = [*IDEAL_ACTUATOR, f'plant_sim:sim.duration:={DURATION}',
+            'plant_sim:sim.wait_for_subscribers:=2']
     args = params_args(AUTOPILOT_YAML, LOCKSTEP_YAML, overrides=over)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
@@ -166,5 +174,6 @@ def test_three_processes_close_the_loop_over_dds(ros_context, executor, domain_i
     for p in procs[:2]:
         assert p.returncode in (0, -15), p.returncode   # ended cleanly on SIGTERM
     t, depth, delta = probe.series()
-    check_against_core(t, depth, delta, [AUTOPILOT_YAML, LOCKSTEP_YAML], DURATION, 'fuzzy_lead')
+    check_against_core(t, depth, delta, [AUTOPILOT_YAML, LOCKSTEP_YAML], DURATION, 'fuzzy_lead',
+                       over)
     print(f'{DURATION} s simulated in {wall:.1f} s wall', file=sys.stderr)

@@ -77,6 +77,11 @@ from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
 from auv_plant_sim.simulator import DepthPlanePlant
 
 _CTRL = load_yaml_params([AUTOPILOT_YAML], 'depth_controller', CONTROLLER_PARAMS)
+# The exact ZOH check during the cut needs the ideal actuator and no actuator-side command
+# timeout (the shipped defaults since issue 10 are a real stern plane's: with them the plant
+# applies actuator.failsafe_command 0.5 s into the cut; test_actuator.py covers that).
+IDEAL_HOLD = ('plant_sim:actuator.limit:=0.0', 'plant_sim:actuator.rate_limit:=0.0',
+              'plant_sim:actuator.time_constant:=0.0', 'plant_sim:actuator.command_timeout:=0.0')
 TIMEOUT = _CTRL['watchdog.timeout']          # 0.5 s
 SAFE = _CTRL['failsafe.delta_s']             # 0.0 rad
 PERIOD = 1.0 / _CTRL['rate_hz']              # 0.02 s
@@ -277,7 +282,7 @@ def test_link_cut_gives_failsafe_then_control_resumes(two_hosts, domain_id):
     resumes by itself."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET',
                PYTHONUNBUFFERED='1')
-    args = params_args(AUTOPILOT_YAML)
+    args = params_args(AUTOPILOT_YAML, overrides=IDEAL_HOLD)
     h = two_hosts
     h.spawn('plant', 'plant_sim', [executable('auv_plant_sim', 'plant_sim')] + args, env)
     h.spawn('ctrl', 'depth_controller',

@@ -86,6 +86,11 @@ pytestmark = pytest.mark.timing
 
 _CTRL = load_yaml_params([AUTOPILOT_YAML], 'depth_controller', CONTROLLER_PARAMS)
 _PLANT = load_yaml_params([AUTOPILOT_YAML], 'plant_sim', PLANT_PARAMS)
+# The exact ZOH check needs the plant's whole state in its measurements: the ideal actuator
+# (no lag, no rate limit) and no actuator-side command timeout (the shipped defaults since
+# issue 10 are a real stern plane's; test_actuator.py covers them).
+IDEAL_HOLD = ('plant_sim:actuator.limit:=0.0', 'plant_sim:actuator.rate_limit:=0.0',
+              'plant_sim:actuator.time_constant:=0.0', 'plant_sim:actuator.command_timeout:=0.0')
 TIMEOUT = _CTRL['watchdog.timeout']          # 0.5 s
 SAFE = _CTRL['failsafe.delta_s']             # 0.0 rad
 PERIOD = 1.0 / _CTRL['rate_hz']              # 0.02 s
@@ -241,7 +246,7 @@ def test_kill_9_and_restart(victim, ros_context, executor, domain_id, tmp_path):
     recorded across the fault is intact."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
-    args = params_args(AUTOPILOT_YAML)
+    args = params_args(AUTOPILOT_YAML, overrides=IDEAL_HOLD)
     probe = Probe(ros_context)
     executor.add_node(probe)
     bag = tmp_path / 'bag'

@@ -56,13 +56,14 @@ PLANT_PARAMS = (
               'this many subscribers and delta_s_cmd a publisher', 0, 1000, read_only=True),
     ParamSpec('initial.depth', 0.0, 'initial depth, m', -INF, INF, read_only=True),
     ParamSpec('initial.pitch', 0.0, 'initial pitch, rad', -math.pi, math.pi, read_only=True),
-    ParamSpec('actuator.limit', 0.0, '|delta_s| limit, rad (0 = off)', 0.0, math.pi / 2,
+    ParamSpec('actuator.limit', 0.4, '|delta_s| limit, rad (0 = the ideal actuator of the '
+              'paper; commands beyond pi/2, the mechanical range, are refused whatever it is)',
+              0.0, math.pi / 2, read_only=True),
+    ParamSpec('actuator.rate_limit', 0.5, 'delta_s rate limit, rad/s (0 = off)', 0.0, INF,
               read_only=True),
-    ParamSpec('actuator.rate_limit', 0.0, 'delta_s rate limit, rad/s (0 = off)', 0.0, INF,
+    ParamSpec('actuator.time_constant', 0.1, 'first-order actuator lag, s (0 = off)', 0.0, INF,
               read_only=True),
-    ParamSpec('actuator.time_constant', 0.0, 'first-order actuator lag, s (0 = off)', 0.0, INF,
-              read_only=True),
-    ParamSpec('actuator.command_timeout', 0.0, 'wall-clock mode: with no command for this '
+    ParamSpec('actuator.command_timeout', 0.5, 'wall-clock mode: with no command for this '
               'long, apply actuator.failsafe_command (the actuator-side failsafe), s (0 = off)',
               0.0, INF, read_only=True),
     ParamSpec('actuator.failsafe_command', 0.0, 'stern-plane angle applied after the command '

@@ -3,6 +3,14 @@
 Subscribes ``delta_s_cmd`` (auv_interfaces/SternPlaneCommand, last value held) and publishes
 ``state`` (auv_interfaces/DepthPlaneState).
 
+The node stands in for the actuator driver: a command that is not finite or lies beyond the
+mechanical range (|delta_s| > pi/2 rad) is refused (counted in ``refused_commands``, logged,
+the previous command stays in force); the others go through the actuator model
+(``actuator.limit``, ``rate_limit``, ``time_constant``; defaults of a real stern plane:
+0.4 rad, 0.5 rad/s, 0.1 s) and, in wall-clock mode, the ``actuator.command_timeout`` (0.5 s).
+In simulation-time lockstep a refused command still answers its step (the previous command is
+held for it), so the run goes on.
+
 - ``sim.clock_mode: wall``: a timer integrates at ``sim.rate_hz`` in real time and publishes
   the state at ``sim.publish_rate_hz``.
 - ``sim.clock_mode: sim``: the node owns simulation time. It publishes ``/clock`` and the state
@@ -24,6 +32,7 @@ Subscribes ``delta_s_cmd`` (auv_interfaces/SternPlaneCommand, last value held) a
   ``sim.lockstep_timeout`` is no longer waited for (a dead recorder does not stop the world).
 """
 
+import math
 import time
 
 from rclpy.node import Node
@@ -31,11 +40,12 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
 from auv_depth_control.parameters.ros import ParameterSet
-from auv_depth_control.runtime import CONTROL_QOS, run_node, sec_to_stamp, stamp_to_sec
+from auv_depth_control.runtime import CONTROL_QOS, run_node, sec_to_stamp, stamp_to_sec, Throttle
 from auv_interfaces.msg import DepthPlaneState, SternPlaneCommand
 from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
 from auv_plant_sim.simulator import DepthPlanePlant
 
+MECHANICAL_RANGE = math.pi / 2   # rad: no stern plane turns further; beyond = a bad command
 RECORDER_WINDOW = 10   # steps a recorder may lag behind the plant (< the history of 100)
 
 
@@ -55,6 +65,8 @@ class PlantSimNode(Node):
         self.lockstep_timeout = p['sim.lockstep_timeout']
         self.command = 0.0
         self.commands_received = 0
+        self.refused_commands = 0
+        self._refused_warn = Throttle(2.0)
         self.command_timeout = p['actuator.command_timeout']
         self.failsafe_command = p['actuator.failsafe_command']
         self._last_command_wall = time.monotonic()
@@ -176,12 +188,21 @@ class PlantSimNode(Node):
         return False
 
     def _on_command(self, msg):
-        self.command = msg.delta_s
         self.commands_received += 1
-        self._last_command_wall = time.monotonic()
-        if self._timed_out:
-            self._timed_out = False
-            self.get_logger().info('commands back')
+        if not (math.isfinite(msg.delta_s) and abs(msg.delta_s) <= MECHANICAL_RANGE):
+            # Refused: the previous command stays, and the command timeout keeps running.
+            self.refused_commands += 1
+            if self._refused_warn.ready():
+                self.get_logger().error(
+                    f'refused delta_s command {msg.delta_s!r} rad (not finite or beyond the '
+                    f'mechanical range of {MECHANICAL_RANGE:.4f} rad): holding '
+                    f'{self.command:.4f} rad ({self.refused_commands} refused so far)')
+        else:
+            self.command = msg.delta_s
+            self._last_command_wall = time.monotonic()
+            if self._timed_out:
+                self._timed_out = False
+                self.get_logger().info('commands back')
         if self.sim_mode and self.started and not self.finished and self._deferred is None:
             # Only the command for the state just published advances the lockstep.
             if abs(stamp_to_sec(msg.header.stamp) - self.plant.t) < 0.5 * self.plant.dt:
