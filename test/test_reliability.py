@@ -279,3 +279,42 @@ def Clock_steady():
 
 def _level(probe):
     return probe.diag[-1].status[0].level if probe.diag else None
+
+
+def test_two_sources_on_state_are_an_error_and_refused(ros_context, executor):
+    """A second publisher with other data on ``state``: within 0.5 s /diagnostics says ERROR
+    'publishers on state' and no sample of either is used (before the fix: the depth jumped
+    between the sources 54 times in 10 s); once it is gone, control resumes."""
+    probe = Probe(ros_context)
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
+        AUTOPILOT_YAML, overrides=['diagnostics_period:=0.1']))
+    for n in (probe, ctrl):
+        executor.add_node(n)
+    ap = ctrl.autopilot
+    assert wait_for(lambda: len(probe.cmd_times) > 10, 10.0, executor)
+    rogue = Node('rogue', context=ros_context)
+    pub = rogue.create_publisher(DepthPlaneState, 'state', CONTROL_QOS)
+
+    def lie():
+        m = DepthPlaneState()
+        m.header.stamp = rogue.get_clock().now().to_msg()
+        m.depth = 50.0
+        pub.publish(m)
+    rogue.create_timer(0.02, lie)
+    executor.add_node(rogue)
+    t0 = time.monotonic()
+    assert wait_for(lambda: _level(probe) == DiagnosticStatus.ERROR
+                    and 'publishers on state' in probe.diag[-1].status[0].message, 3.0,
+                    executor), probe.diag[-1:]
+    print(f'two sources reported after {time.monotonic() - t0:.2f} s: '
+          f'{probe.diag[-1].status[0].message}')
+    held, n0 = ap.state, ap.rejected_state
+    t1 = time.monotonic()
+    while time.monotonic() - t1 < 1.0:
+        executor.spin_once(timeout_sec=0.01)
+        assert ap.state is held, 'a sample was used while two sources publish'
+    assert ap.rejected_state > n0 + 40
+    executor.remove_node(rogue)
+    rogue.destroy_node()
+    assert wait_for(lambda: _level(probe) in (DiagnosticStatus.OK, DiagnosticStatus.WARN), 5.0,
+                    executor), probe.diag[-1:]

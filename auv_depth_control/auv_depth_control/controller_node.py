@@ -11,6 +11,11 @@ match ``rate_hz``, the period the controller is discretized for). ``trigger: sta
 step per state sample once the setpoint of the same stamp is in (simulation-time lockstep:
 deterministic). In all modes a wall-clock watchdog publishes the failsafe command when the data
 goes stale, and control resumes by itself.
+
+One source per input: the graph is checked every 0.25 s (steady clock); while ``state`` or
+``depth_setpoint`` has more than one publisher, every sample of that input is refused (rclpy
+gives no publisher id per message to keep to the first one), so the watchdog commands the
+failsafe, and /diagnostics reports ERROR naming the topic and the count.
 """
 
 import time
@@ -86,7 +91,10 @@ class DepthControllerNode(Node):
             self.create_timer(self.dt, loop.from_timer)
         diag = Periodic(p['diagnostics_period'], self._publish_diagnostics)
         self.create_timer(diag.period, diag.from_timer, clock=steady)
-        self.periodic = (loop, diag)
+        graph = Periodic(0.25, self._check_sources)
+        self.create_timer(graph.period, graph.from_timer, clock=steady)
+        self.periodic = (loop, diag, graph)
+        self.sources = {'state': 0, 'depth_setpoint': 0}   # publishers seen on each input
         self._use_sim_time = bool(self.get_parameter('use_sim_time').value)
         self.add_on_set_parameters_callback(self._refuse_clock_change)
         log.info(f'mode {cfg.mode}, {p["rate_hz"]} Hz, trigger {p["trigger"]}')
@@ -107,6 +115,20 @@ class DepthControllerNode(Node):
         self.get_logger().info(f'parameters updated (mode {cfg.mode})')
 
     # -- inputs ----------------------------------------------------------------------------
+    def _check_sources(self):
+        for topic in self.sources:
+            n = self.count_publishers(topic)
+            if n > 1 and self.sources[topic] <= 1:
+                self.get_logger().error(f'{n} publishers on {topic}: refusing every sample '
+                                        'until one is left')
+            elif n <= 1 < self.sources[topic]:
+                self.get_logger().info(f'one publisher on {topic} again')
+            self.sources[topic] = n
+
+    def _several(self, topic):
+        n = self.sources[topic]
+        return f'{n} publishers on {topic} (one source expected)' if n > 1 else ''
+
     def _poll(self):
         for task in self.periodic:
             task.poll()
@@ -122,6 +144,11 @@ class DepthControllerNode(Node):
             return   # re-sent while we wait for its setpoint
         age = None if self.lockstep else \
             self.get_clock().now().nanoseconds * 1e-9 - stamp
+        if (reason := self._several('state')):
+            self.autopilot.rejected_state += 1
+            if self._state_warn.ready():
+                self.get_logger().warn(f'state rejected: {reason}')
+            return
         jumps = self.autopilot.time_jumps
         reason = self.autopilot.on_state(stamp, msg.depth, msg.depth_rate, msg.pitch,
                                          msg.pitch_rate, time.monotonic(), age)
@@ -143,6 +170,11 @@ class DepthControllerNode(Node):
 
     def _on_setpoint(self, msg):
         self._poll()
+        if (reason := self._several('depth_setpoint')):
+            self.autopilot.rejected_setpoint += 1
+            if self._sp_warn.ready():
+                self.get_logger().warn(f'setpoint refused: {reason}')
+            return
         reason = self.autopilot.on_setpoint(msg.depth, msg.depth_rate if msg.has_depth_rate
                                             else None, time.monotonic())
         if reason:
@@ -216,7 +248,10 @@ class DepthControllerNode(Node):
         st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: depth autopilot',
                               hardware_id='auv')
         silent = None if self._last_cmd_mono is None else time.monotonic() - self._last_cmd_mono
-        if r is None:
+        several = '; '.join(filter(None, (self._several(t) for t in self.sources)))
+        if several:
+            st.level, st.message = DiagnosticStatus.ERROR, f'{several}: inputs refused'
+        elif r is None:
             st.level, st.message = DiagnosticStatus.ERROR, 'no control step yet'
         elif silent > a.settings.watchdog_timeout:
             # Judged on the steady clock: a loop that stopped (a timer on a clock that does
