@@ -41,6 +41,7 @@ pytestmark = pytest.mark.timing
 FLOOD_RATE = 10000.0   # Hz
 FLOOD_TIME = 3.0       # s
 MAX_GAP = 0.25         # s between two commands under the flood (50 Hz loop: 20 ms nominal)
+STORM_MAX_GAP = 0.1    # s between two commands under the parameter storm
 
 
 def executable(package, name):
@@ -318,3 +319,61 @@ def test_two_sources_on_state_are_an_error_and_refused(ros_context, executor):
     rogue.destroy_node()
     assert wait_for(lambda: _level(probe) in (DiagnosticStatus.OK, DiagnosticStatus.WARN), 5.0,
                     executor), probe.diag[-1:]
+
+
+def test_parameter_storm_keeps_the_loop_running(ros_context, executor, domain_id, tmp_path):
+    """1,000 random set_parameters (types, shapes, values), 4 in flight, on a controller in its
+    own process: the command stream never stops for more than STORM_MAX_GAP (before the fix:
+    gaps up to 0.65 s reported, 0.13 s measured here, 0.30 s with the 1e6 array; after: 75
+    ms; the parameter callbacks now run the overdue control step first). A 1e6-element array
+    is not in this storm: rclpy converts it (about 0.3 s in the generated message setters)
+    before any callback of the node can refuse it; see the next test for the node's part."""
+    env = _env(domain_id)
+    log = open(tmp_path / 'controller.log', 'w')
+    ctrl = subprocess.Popen(
+        [executable('auv_depth_control', 'depth_controller'), *params_args(AUTOPILOT_YAML)],
+        env=env, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        probe = Probe(ros_context)
+        executor.add_node(probe)
+        assert wait_for(lambda: len(probe.cmd_times) > 25, 30.0, executor), 'no control'
+        storm = subprocess.Popen([sys.executable, os.path.join(REPO, 'test', 'param_storm.py'),
+                                  'depth_controller', '1000'],
+                                 env=env, stdout=subprocess.PIPE, text=True)
+        lines = []
+        reader = threading.Thread(target=lambda: lines.extend(
+            (time.monotonic(), line) for line in storm.stdout), daemon=True)
+        reader.start()
+        assert wait_for(lambda: lines, 30.0, executor), 'storm did not start'
+        t_start = lines[0][0]
+        t0 = time.monotonic()
+        while storm.poll() is None and time.monotonic() - t0 < 180.0:
+            executor.spin_once(timeout_sec=0.01)
+        reader.join(5.0)
+        t_end = lines[-1][0]
+        assert lines[-1][1].startswith('done'), 'storm did not finish'
+        _, took, big = lines[-1][1].split()
+        times = [t for t in probe.cmd_times if t_start <= t <= t_end]
+        gaps = [b - a for a, b in zip([t_start] + times, times + [t_end])]
+        print(f'storm of 1000 in {float(took):.2f} s: {len(times)} commands, largest gap '
+              f'{max(gaps) * 1e3:.1f} ms')
+        assert max(gaps) < STORM_MAX_GAP, max(gaps)
+    finally:
+        ctrl.terminate()
+        ctrl.wait(timeout=10)
+        log.close()
+
+
+def test_a_huge_array_is_refused_at_once(ros_context, executor):
+    """A 1e6-element array: refused by the schema's length bound (64) before any entry is
+    looked at, in the node's callbacks within 20 ms (before the fix: 0.25 s, every entry
+    converted and checked)."""
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
+    p = Parameter('fuzzy.e.points', value=[0.5] * 1_000_000)
+    t0 = time.perf_counter()
+    res = ctrl.set_parameters([p])[0]
+    took = time.perf_counter() - t0
+    print(f'1e6-element array refused in {took * 1e3:.1f} ms: {res.reason}')
+    assert not res.successful and 'at most 64' in res.reason
+    assert took < 0.02
+    ctrl.destroy_node()

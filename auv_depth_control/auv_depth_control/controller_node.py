@@ -100,6 +100,7 @@ class DepthControllerNode(Node):
         log.info(f'mode {cfg.mode}, {p["rate_hz"]} Hz, trigger {p["trigger"]}')
 
     def _refuse_clock_change(self, params):
+        self._poll()   # a parameter storm must not starve the loop either
         # A clock change at run time would stop a timer-driven loop (no /clock yet) while
         # the last status still says ok: the clock is chosen at start.
         for p in params:

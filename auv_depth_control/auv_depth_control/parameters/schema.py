@@ -24,6 +24,7 @@ class ParamSpec:
     high: float | None = None
     choices: tuple[str, ...] | None = None   # allowed strings
     read_only: bool = False
+    max_len: int = 64    # lists: at most this many entries (checked before any entry)
 
     @property
     def kind(self):
@@ -44,6 +45,11 @@ class ParamSpec:
 def check_value(spec, value):
     """Check one value against its spec; returns it normalized or raises ConfigError."""
     kind, name = spec.kind, spec.name
+    if kind in ('float_list', 'str_list'):
+        if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
+            raise ConfigError(f'{name}: expected a list, got {type(value).__name__}')
+        if len(value) > spec.max_len:
+            raise ConfigError(f'{name}: {len(value)} entries, at most {spec.max_len}')
     if kind == 'float_list':
         vals = [float(v) for v in value]
         for v in vals:
