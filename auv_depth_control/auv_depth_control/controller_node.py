@@ -50,6 +50,9 @@ _LEVEL = {OK: DiagnosticStatus.OK, WARN: DiagnosticStatus.WARN, ERROR: Diagnosti
 
 
 class DepthControllerNode(Node):
+    PARAMS = NODE_PARAMS   # run_node checks the parameter files against these first
+    BUILD = staticmethod(controller_from_params)
+
     def __init__(self, **kwargs):
         super().__init__('depth_controller', **kwargs)
         self.params = ParameterSet(self, NODE_PARAMS, controller_from_params, self._apply)

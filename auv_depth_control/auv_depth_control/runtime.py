@@ -15,6 +15,7 @@ under any input rate.
 """
 
 import os
+import sys
 import time
 
 import rclpy
@@ -22,8 +23,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 
-from auv_depth_control.exceptions import StartupError
-from auv_depth_control.parameters.ros import exit_on_bad_parameters
+from auv_depth_control.exceptions import ConfigError, StartupError
+from auv_depth_control.parameters.ros import check_params_files, exit_on_bad_parameters
 
 __all__ = ['CONTROL_QOS', 'make_executor', 'ns_to_stamp', 'Periodic', 'run_node', 'sec_to_stamp',
            'split_ros_args', 'stamp_to_ns', 'stamp_to_sec', 'Throttle']
@@ -109,7 +110,19 @@ def make_executor(context=None):
 
 
 def run_node(factory, name, args=None, done=None):
-    """Build ``factory()`` and spin it until shutdown, or until ``done(node)`` is true."""
+    """Build ``factory()`` and spin it until shutdown, or until ``done(node)`` is true.
+
+    A factory with ``PARAMS`` (its ParamSpec list) and ``BUILD`` (values -> configuration)
+    has its parameter files checked first: a missing or unparsable file, an unknown parameter
+    of the node, a wrong type, an empty list or an invalid value stop it with one line naming
+    the file, the parameter and the reason (stderr and the ROS log), exit status 2."""
+    specs = getattr(factory, 'PARAMS', None)
+    if specs is not None:
+        argv = sys.argv if args is None else args
+        try:
+            check_params_files(name, specs, getattr(factory, 'BUILD', None), argv)
+        except ConfigError as e:
+            exit_on_bad_parameters(name, e, argv)
     rclpy.init(args=args)
     try:
         node = factory()

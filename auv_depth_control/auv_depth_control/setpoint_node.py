@@ -19,6 +19,9 @@ from auv_interfaces.msg import DepthSetpoint
 
 
 class SetpointNode(Node):
+    PARAMS = NODE_PARAMS   # run_node checks the parameter files against these first
+    BUILD = staticmethod(setpoint_from_params)
+
     def __init__(self, **kwargs):
         super().__init__('setpoint', **kwargs)
         self.params = ParameterSet(self, NODE_PARAMS, setpoint_from_params, self._apply)

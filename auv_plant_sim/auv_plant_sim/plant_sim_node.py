@@ -50,6 +50,9 @@ RECORDER_WINDOW = 10   # steps a recorder may lag behind the plant (< the histor
 
 
 class PlantSimNode(Node):
+    PARAMS = PLANT_PARAMS   # run_node checks the parameter files against these first
+    BUILD = staticmethod(plant_from_params)
+
     def __init__(self, **kwargs):
         super().__init__('plant_sim', **kwargs)
         self.params = ParameterSet(self, PLANT_PARAMS, self._build, lambda built: None)

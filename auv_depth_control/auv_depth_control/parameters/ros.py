@@ -22,7 +22,8 @@ from rclpy.parameter import Parameter
 from auv_depth_control.exceptions import ConfigError, StartupError
 from auv_depth_control.parameters.schema import check_value
 
-__all__ = ['declare', 'ParameterSet', 'StartupError', 'exit_on_bad_parameters']
+__all__ = ['check_params_files', 'declare', 'exit_on_bad_parameters', 'ParameterSet',
+           'params_files', 'StartupError']
 
 _TYPES = {'bool': Parameter.Type.BOOL, 'int': Parameter.Type.INTEGER,
           'float': Parameter.Type.DOUBLE, 'str': Parameter.Type.STRING,
@@ -123,7 +124,63 @@ class ParameterSet:
         self.apply(self.built)
 
 
-def exit_on_bad_parameters(node_name, error):
-    """Print the one-line reason a node cannot start and exit with status 2."""
-    print(f'[{node_name}] bad parameter: {error}', file=sys.stderr)
+def exit_on_bad_parameters(node_name, error, ros_args=None):
+    """The one-line reason a node cannot start, on stderr and in the ROS log; exit status 2.
+
+    With ``ros_args`` (rclpy is not initialised: the parameter files were refused) rclpy is
+    initialised without the parameter files for the log, so the line goes through the ROS
+    logger (console and log file); otherwise it is printed."""
+    line = f'bad parameter: {error}'
+    if ros_args is not None:
+        import rclpy
+        try:
+            rclpy.init(args=_without_params_files(ros_args))
+            rclpy.logging.get_logger(node_name).error(line)
+            rclpy.try_shutdown()
+        except Exception:   # noqa: BLE001 - the log is best effort; the line must come out
+            print(f'[{node_name}] {line}', file=sys.stderr)
+        sys.exit(2)
+    print(f'[{node_name}] {line}', file=sys.stderr)
     sys.exit(2)
+
+
+def params_files(args):
+    """The ``--params-file`` paths of a ROS argument list."""
+    out, in_ros = [], False
+    args = list(args or [])
+    for i, a in enumerate(args):
+        if a == '--ros-args':
+            in_ros = True
+        elif a == '--':
+            in_ros = False
+        elif in_ros and a == '--params-file' and i + 1 < len(args):
+            out.append(args[i + 1])
+    return out
+
+
+def _without_params_files(args):
+    out, skip = [], False
+    for a in args:
+        if skip:
+            skip = False
+        elif a == '--params-file':
+            skip = True
+        else:
+            out.append(a)
+    return out
+
+
+def check_params_files(node_name, specs, build, args):
+    """Before rclpy reads them: every ``--params-file`` of ``args`` checked against the
+    node's schema (``check_params_file``) and the merged values built whole. Raises
+    ConfigError naming the file, the parameter and the reason."""
+    from auv_depth_control.parameters.schema import check_params_file, defaults
+    values = defaults(specs)
+    files = params_files(args)
+    for path in files:
+        values.update(check_params_file(path, node_name, specs))
+    if files and build is not None:
+        try:
+            build(dict(values))
+        except ConfigError as e:
+            raise ConfigError(f'{", ".join(files)}: {e}') from None

@@ -10,7 +10,11 @@ import math
 
 from auv_depth_control.exceptions import ConfigError
 
-__all__ = ['INF', 'ParamSpec', 'check_value', 'defaults', 'load_yaml_params']
+__all__ = ['INF', 'ParamSpec', 'check_file_value', 'check_params_file', 'check_value',
+           'defaults', 'load_yaml_params']
+
+# Parameters every rclpy node has besides its schema.
+ROS_OWN = ('use_sim_time', 'start_type_description_service')
 
 INF = 1e9  # "no bound" for descriptor ranges
 
@@ -102,3 +106,84 @@ def defaults(specs):
             for s in specs}
 
 
+
+
+_KIND_TYPES = {'bool': (bool,), 'int': (int,), 'float': (int, float), 'str': (str,)}
+
+
+def check_file_value(spec, value):
+    """``check_value`` with the types a parameter file must use: no string for a number, no
+    number for a string, no empty list (rcl cannot type one and silently drops it)."""
+    kind = spec.kind
+    if kind in ('float_list', 'str_list'):
+        if not isinstance(value, list):
+            raise ConfigError(f'{spec.name}: expected a list, got {type(value).__name__} '
+                              f'{value!r}')
+        if not value:
+            raise ConfigError(f'{spec.name}: empty list (rcl drops it, the default would '
+                              'stay in force)')
+        want = (str,) if kind == 'str_list' else (int, float)
+        bad = next((v for v in value if isinstance(v, bool) or not isinstance(v, want)), None)
+        if bad is not None:
+            raise ConfigError(f'{spec.name}: entry {bad!r} is not a '
+                              f'{"string" if kind == "str_list" else "number"}')
+    elif isinstance(value, bool) != (kind == 'bool') or not isinstance(value, _KIND_TYPES[kind]):
+        raise ConfigError(f'{spec.name}: expected {kind}, got {type(value).__name__} '
+                          f'{value!r}')
+    return check_value(spec, value)
+
+
+def _flatten(block, prefix=''):
+    for k, v in block.items():
+        if isinstance(v, dict):
+            yield from _flatten(v, f'{prefix}{k}.')
+        else:
+            yield f'{prefix}{k}', v
+
+
+def _applies(key, node):
+    key = str(key)
+    return key in ('/**', node) or key.endswith('/' + node)
+
+
+def check_params_file(path, node, specs):
+    """Check the blocks of the ROS parameter file ``path`` that apply to ``node`` against
+    ``specs``: raises ConfigError('<path>: <parameter>: <reason>') for an unreadable or
+    unparsable file, an unknown parameter of this node (in a block for it by name), a wrong
+    type, an empty list or a value out of bounds. Returns {name: value} of what it sets."""
+    import yaml
+    try:
+        with open(path) as f:
+            doc = yaml.safe_load(f)
+    except OSError as e:
+        raise ConfigError(f'{path}: cannot read the file: {e.strerror}') from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, 'problem_mark', None)
+        where = f' (line {mark.line + 1})' if mark is not None else ''
+        problem = getattr(e, 'problem', None) or str(e).splitlines()[0]
+        raise ConfigError(f'{path}: not a valid YAML file{where}: {problem}') from None
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise ConfigError(f'{path}: expected node names at the top level')
+    by_name = {s.name: s for s in specs}
+    values = {}
+    for key, block in doc.items():
+        if not _applies(key, node):
+            continue
+        params = (block or {}).get('ros__parameters') if isinstance(block, dict) else None
+        if not isinstance(params, dict):
+            raise ConfigError(f'{path}: {key}: expected a ros__parameters mapping')
+        for name, value in _flatten(params):
+            spec = by_name.get(name)
+            if spec is None:
+                if name in ROS_OWN or name.startswith('qos_overrides.'):
+                    continue
+                if str(key) == '/**':
+                    continue   # a block for every node: the other nodes' parameters
+                raise ConfigError(f'{path}: {name}: unknown parameter of {node}')
+            try:
+                values[name] = check_file_value(spec, value)
+            except ConfigError as e:
+                raise ConfigError(f'{path}: {e}') from None
+    return values
