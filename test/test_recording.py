@@ -6,7 +6,8 @@ and controller_state each hold every stamp 0, 0.02, ..., DURATION (counted by st
 each). Before the fix 4.8-6.3 % of the steps were missing in a 10 min run (the plant waited
 only for the controller; the recorder fell behind and the publishers' history overwrote what
 it had not taken yet). ``AUV_RECORDING_DURATION`` sets the simulated time (CI: 60 s; the
-closing note's figure: 600 s).
+closing note's figure: 600 s). A finished run ends cleanly: no command stamped after the
+plant stopped (before: the controller's watchdog sent failsafe commands at the final stamp).
 """
 
 import os
@@ -14,6 +15,7 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import time
 
 from ament_index_python.packages import get_package_prefix
 import pytest
@@ -77,6 +79,9 @@ def test_lockstep_recording_with_two_extra_readers_loses_nothing(tmp_path, domai
     }
     try:
         assert procs['plant'].wait(timeout=DURATION * 2 + 120) == 0
+        # Past the controller's watchdog timeout (0.5 s): a failsafe command sent after the
+        # run's end would be in the bag.
+        time.sleep(1.5)
         procs['recorder'].send_signal(signal.SIGINT)
         assert procs['recorder'].wait(timeout=20) == 0
     finally:
@@ -98,3 +103,6 @@ def test_lockstep_recording_with_two_extra_readers_loses_nothing(tmp_path, domai
     print(f'{DURATION} s sim: lost {sum(lost.values())} of {total} '
           f'({100 * sum(lost.values()) / total:.2f} %) {lost}, duplicates {dup}')
     assert lost == {t: 0 for t in LOCKSTEP_TOPICS}
+    # A finished run ends cleanly: no command after the last step (before the fix: failsafe
+    # commands stamped with the final time, 16 of them in a 600 s run).
+    assert dup['/delta_s_cmd'] == dup['/controller_state'] == 0, dup

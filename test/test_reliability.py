@@ -377,3 +377,20 @@ def test_a_huge_array_is_refused_at_once(ros_context, executor):
     assert not res.successful and 'at most 64' in res.reason
     assert took < 0.02
     ctrl.destroy_node()
+
+
+def test_incompatible_qos_is_logged_with_topic_and_policy(ros_context, executor):
+    """A best-effort publisher on ``state`` (the controller requests reliable): the log line
+    names the topic and the policy (before the fix: '<rclpy._rclpy_pybind11...>')."""
+    from rclpy.qos import qos_profile_sensor_data
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
+    lines = []
+    ctrl.get_logger().error = lambda msg, **kw: lines.append(msg)
+    other = Node('best_effort', context=ros_context)
+    other.create_publisher(DepthPlaneState, 'state', qos_profile_sensor_data)
+    for n in (ctrl, other):
+        executor.add_node(n)
+    assert wait_for(lambda: any('incompatible QoS' in m for m in lines), 10.0, executor)
+    line = next(m for m in lines if 'incompatible QoS' in m)
+    print(line)
+    assert "'/state'" in line and 'RELIABILITY' in line and '<rclpy' not in line

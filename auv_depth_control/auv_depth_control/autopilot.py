@@ -166,6 +166,10 @@ class Autopilot:
     def has_setpoint(self):
         return self._sp is not None
 
+    def state_age(self, now):
+        """Seconds since the last accepted state arrived (inf before the first)."""
+        return math.inf if self._state_arrival is None else now - self._state_arrival
+
     # -- output ----------------------------------------------------------------------------
     def stale_reason(self, now):
         s = self.settings

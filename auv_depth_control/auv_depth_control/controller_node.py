@@ -32,6 +32,7 @@ from auv_depth_control.parameters.controller import controller_from_params, NODE
 from auv_depth_control.parameters.ros import ParameterSet
 from auv_depth_control.runtime import (
     CONTROL_QOS,
+    incompatible_qos_message,
     ns_to_stamp,
     Periodic,
     run_node,
@@ -70,18 +71,18 @@ class DepthControllerNode(Node):
         self._last_cmd_mono = None   # steady time of the last command sent
         self._state_warn, self._sp_warn = Throttle(2.0), Throttle(2.0)
         log = self.get_logger()
-        qos_events = SubscriptionEventCallbacks(
-            incompatible_qos=lambda e: log.error(f'incompatible QoS on a subscription: {e}'))
         self.cmd_pub = self.create_publisher(
             SternPlaneCommand, 'delta_s_cmd', CONTROL_QOS,
-            event_callbacks=PublisherEventCallbacks(
-                incompatible_qos=lambda e: log.error(f'incompatible QoS on delta_s_cmd: {e}')))
+            event_callbacks=PublisherEventCallbacks(incompatible_qos=lambda e: log.error(
+                incompatible_qos_message(self.resolve_topic_name('delta_s_cmd'), e, 'sub'))))
         self.state_pub = self.create_publisher(ControllerState, 'controller_state', CONTROL_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(DepthPlaneState, 'state', self._on_state, CONTROL_QOS,
-                                 event_callbacks=qos_events)
-        self.create_subscription(DepthSetpoint, 'depth_setpoint', self._on_setpoint,
-                                 CONTROL_QOS, event_callbacks=qos_events)
+        for cls, topic, cb in ((DepthPlaneState, 'state', self._on_state),
+                               (DepthSetpoint, 'depth_setpoint', self._on_setpoint)):
+            name = self.resolve_topic_name(topic)
+            self.create_subscription(cls, topic, cb, CONTROL_QOS, event_callbacks=(
+                SubscriptionEventCallbacks(incompatible_qos=lambda e, t=name: log.error(
+                    incompatible_qos_message(t, e, 'pub')))))
         # Each periodic task runs on its timer and, when the executor is late with it (an
         # input flood), from the input callbacks (runtime.Periodic).
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -204,10 +205,16 @@ class DepthControllerNode(Node):
         # Lockstep: until both inputs have arrived once, the loop is not up yet: a command
         # stamped with the initial sim time would be taken for the answer to the first state
         # and make the run depend on discovery timing. After that, stale data -> failsafe.
+        # In lockstep a state that stopped coming means the plant, which owns the time, has
+        # finished or died: nobody waits for a command, none is sent (a finished run ends
+        # cleanly; /diagnostics reports ERROR 'no command sent'). A setpoint that goes stale
+        # while the plant waits is answered with the failsafe.
         a = self.autopilot
-        if self.event and a.stale_reason(time.monotonic()):
+        now = time.monotonic()
+        if self.event and a.stale_reason(now):
             self._control(self.get_clock().now().to_msg())
-        elif a.has_state and a.has_setpoint and a.stale_reason(time.monotonic()):
+        elif a.has_state and a.has_setpoint and a.stale_reason(now) and not (
+                self.lockstep and a.state_age(now) > a.settings.watchdog_timeout):
             self._control(self.get_clock().now().to_msg())
 
     def _control(self, stamp):

@@ -26,8 +26,9 @@ from rclpy.time import Time
 from auv_depth_control.exceptions import ConfigError, StartupError
 from auv_depth_control.parameters.ros import check_params_files, exit_on_bad_parameters
 
-__all__ = ['CONTROL_QOS', 'make_executor', 'ns_to_stamp', 'Periodic', 'run_node', 'sec_to_stamp',
-           'split_ros_args', 'stamp_to_ns', 'stamp_to_sec', 'Throttle']
+__all__ = ['CONTROL_QOS', 'incompatible_qos_message', 'make_executor', 'ns_to_stamp', 'Periodic',
+           'run_node', 'sec_to_stamp', 'split_ros_args', 'stamp_to_ns', 'stamp_to_sec',
+           'Throttle']
 
 # Reliable, keep last 100: a reliable publisher matches reliable and best-effort subscribers,
 # and a reliable reader (a recorder, a plot) that falls up to 100 samples behind loses none.
@@ -100,6 +101,16 @@ class Throttle:
             return False
         self._last = now
         return True
+
+
+def incompatible_qos_message(topic, event, other):
+    """The log line of an incompatible-QoS event: the topic and the policy (as rclpy's own
+    default handler words it); ``other`` is 'pub' (a publisher offers it) or 'sub'."""
+    from rclpy.qos import qos_policy_name_from_kind
+    policy = qos_policy_name_from_kind(event.last_policy_kind)
+    who = 'a publisher offering' if other == 'pub' else 'a subscription requesting'
+    return (f"incompatible QoS on topic '{topic}': {who} an incompatible {policy} policy; no "
+            f'messages pass between them ({event.total_count} such so far)')
 
 
 def make_executor(context=None):
