@@ -224,3 +224,46 @@ def test_sigint_stops_the_recorder_at_once(tmp_path, ros_context):
     assert took < 0.5, out
     with open_reader(tmp_path / 'bag') as r:
         assert r.message_count >= 45
+
+
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_bag_metadata_as_rosbag2_writes_it(tmp_path, ros_context, executor, storage):
+    """The recorder subscribes ``state`` before its publisher exists; the bag still records
+    the publisher's offered QoS once it is seen; ``ros_distro: jazzy`` (rosbags writes its
+    own name); MCAP channels carry ``topic_type_hash`` (issue 11)."""
+    import yaml
+    ns = f'/meta_{storage}'
+    bag = tmp_path / 'bag'
+    rec = BagRecorder(str(bag), storage=storage, context=ros_context, namespace=ns,
+                      discovery_period=0.05)
+    executor.add_node(rec)
+    src = Node('plant', context=ros_context, namespace=ns)
+    pub = src.create_publisher(DepthPlaneState, 'state', CONTROL_QOS)
+    executor.add_node(src)
+    assert wait_for(lambda: pub.get_subscription_count() >= 1
+                    and not rec.channels[f'{ns}/state'].adapt_qos, 10.0, executor)
+    for k in range(5):
+        pub.publish(DepthPlaneState(depth=float(k)))
+    assert wait_for(lambda: rec.counts[f'{ns}/state'] == 5, 10.0, executor)
+    rec.close()
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['ros_distro'] == 'jazzy'
+    topics = {t['topic_metadata']['name']: t['topic_metadata']
+              for t in meta['topics_with_message_count']}
+    offered = topics[f'{ns}/state']['offered_qos_profiles']
+    offered = yaml.safe_load(offered) if isinstance(offered, str) else offered
+    assert len(offered) == 1, offered
+    with open_reader(bag) as r:
+        conn = next(c for c in r.connections if c.topic == f'{ns}/state')
+        assert len(conn.ext.offered_qos_profiles) == 1
+    if storage == 'mcap':
+        from mcap.reader import make_reader
+        with open(next(bag.glob('*.mcap')), 'rb') as f:
+            channels = make_reader(f).get_summary().channels
+        ch = next(c for c in channels.values() if c.topic == f'{ns}/state')
+        assert ch.metadata['topic_type_hash'].startswith('RIHS01_'), ch.metadata
+    else:
+        import sqlite3
+        con = sqlite3.connect(next(bag.glob('*.db3')))
+        assert con.execute('SELECT ros_distro FROM schema').fetchone()[0] == 'jazzy'
+        con.close()

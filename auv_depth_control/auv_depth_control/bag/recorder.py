@@ -94,7 +94,9 @@ from auv_depth_control.bag.definitions import (
     type_hash,
 )
 from auv_depth_control.bag.storage import (
+    close_writer,
     DEFAULT_TOPICS,
+    describe_connection,
     EXPECTED_TYPES,
     flush_writer,
     qos_to_rosbags,
@@ -252,9 +254,9 @@ class BagRecorder(Node):
                        if str(e.topic_type_hash).startswith('RIHS01_')), None)
         if digest is None:
             digest = type_hash(type_name, msgdef)
-        conn = self.writer.add_connection(
+        conn = describe_connection(self.writer, self.writer.add_connection(
             topic, type_name, msgdef=msgdef, rihs01=digest,
-            offered_qos_profiles=[qos_to_rosbags(p.qos_profile) for p in pubs])
+            offered_qos_profiles=[qos_to_rosbags(p.qos_profile) for p in pubs]))
         ch = _Channel(self, topic, type_name, conn,
                       self.stamp == 'header' and has_leading_stamp(msgdef))
         ch.msg_class = msg_class
@@ -273,6 +275,12 @@ class BagRecorder(Node):
         if not pubs:
             return
         ch.adapt_qos = False
+        if self.writer is not None and self.error is None:   # the offers, now known
+            try:
+                ch.connection = describe_connection(
+                    self.writer, ch.connection, [qos_to_rosbags(p.qos_profile) for p in pubs])
+            except _WRITE_ERRORS as e:
+                self._fail(e)
         qos = self._qos_for(pubs)
         if qos.reliability != ReliabilityPolicy.BEST_EFFORT:
             return   # reliable and volatile match every other offer
@@ -337,7 +345,7 @@ class BagRecorder(Node):
         if writer is None:
             return
         try:
-            writer.close()
+            close_writer(writer)
         except _WRITE_ERRORS as e:
             if self.error is None:
                 self._fail(e)

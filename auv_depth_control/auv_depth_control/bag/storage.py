@@ -34,7 +34,8 @@ from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from auv_depth_control.bag.definitions import type_hash
 from auv_depth_control.exceptions import BagError
 
-__all__ = ['DEFAULT_TOPICS', 'EXPECTED_TYPES', 'STORAGES', 'qos_to_rosbags', 'qos_from_rosbags',
+__all__ = ['DEFAULT_TOPICS', 'EXPECTED_TYPES', 'STORAGES', 'ROS_DISTRO', 'close_writer',
+           'describe_connection', 'qos_to_rosbags', 'qos_from_rosbags',
            'flush_writer', 'storage_file', 'open_reader', 'scan_mcap', 'reindex', 'bag_summary']
 
 # Topics of the autopilot; relative names resolve in the recorder's namespace.
@@ -85,6 +86,81 @@ def qos_from_rosbags(offered, depth):
 
 
 # -- writing ---------------------------------------------------------------------------------
+ROS_DISTRO = 'jazzy'
+
+
+def _mcap_metadata(offered, digest):
+    """An MCAP channel's metadata map as rosbag2 writes it: offered_qos_profiles and
+    topic_type_hash."""
+    from io import BytesIO
+
+    from rosbags.rosbag2.storage_mcap import write_string
+    bio = BytesIO()
+    for key, value in (('offered_qos_profiles', offered), ('topic_type_hash', digest)):
+        write_string(bio, key)
+        write_string(bio, value)
+    return bio.getvalue()
+
+
+def _dump_qos(profiles):
+    from io import StringIO
+
+    from rosbags.rosbag2.metadata import dump_qos_v9
+    from ruamel.yaml import YAML
+    dumped = dump_qos_v9(list(profiles))
+    if isinstance(dumped, str):
+        return dumped
+    stream = StringIO()
+    yaml = YAML(typ='safe')
+    yaml.default_flow_style = False
+    yaml.dump(dumped, stream)
+    return stream.getvalue().strip()
+
+
+def describe_connection(writer, connection, offered_qos_profiles=None):
+    """Complete what rosbags stores for ``connection`` the way rosbag2 does (rosbags 0.11
+    internals): the MCAP channel's metadata gets ``topic_type_hash``; with
+    ``offered_qos_profiles`` (rosbags Qos list) the connection's offered QoS is replaced (a
+    publisher seen after the subscription was made). Returns the connection to write with."""
+    def replace(obj, **changes):   # rosbags' records are NamedTuples or dataclasses
+        if hasattr(obj, '_replace'):
+            return obj._replace(**changes)
+        import dataclasses
+        return dataclasses.replace(obj, **changes)
+    storage = writer.storage
+    if offered_qos_profiles is not None:
+        i = writer.connections.index(connection)
+        connection = replace(connection, ext=replace(
+            connection.ext, offered_qos_profiles=list(offered_qos_profiles)))
+        writer.connections[i] = connection
+        if isinstance(storage, Sqlite3Writer):
+            storage.cursor.execute('UPDATE topics SET offered_qos_profiles = ? WHERE id = ?',
+                                   (_dump_qos(offered_qos_profiles), connection.id))
+    if isinstance(storage, McapWriter):
+        for i, ch in enumerate(storage.channels):
+            if ch.id == connection.id:   # the summary section is written from these
+                storage.channels[i] = ch._replace(metadata=_mcap_metadata(
+                    _dump_qos(connection.ext.offered_qos_profiles), connection.digest))
+    return connection
+
+
+def close_writer(writer):
+    """``writer.close()`` with ``ros_distro: jazzy`` in the metadata (rosbags writes its own
+    name there): metadata.yaml, the sqlite3 schema and metadata tables, the MCAP metadata."""
+    storage = writer.storage
+    if storage is not None:
+        if isinstance(storage, Sqlite3Writer):
+            storage.cursor.execute('UPDATE schema SET ros_distro = ?', (ROS_DISTRO,))
+        close = storage.close
+        storage.close = lambda version, metadata: close(
+            version, metadata.replace('ros_distro: rosbags', f'ros_distro: {ROS_DISTRO}'))
+    writer.close()
+    meta = Path(writer.metapath)
+    if meta.is_file():
+        text = meta.read_text()
+        meta.write_text(text.replace('ros_distro: rosbags', f'ros_distro: {ROS_DISTRO}'))
+
+
 def flush_writer(writer):
     """Put everything written so far on disk in a readable state (rosbags 0.11 internals:
     the sqlite3 transaction is committed; the MCAP chunk in memory is closed and written)."""
