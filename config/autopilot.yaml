@@ -220,6 +220,9 @@
     state.time_jump: 1.0
     # a measurement that does not change for this long is treated as stale, s (0 = off)
     state.frozen_timeout: 0.0
+    # a setpoint older than this is stale (failsafe), s; 0 = a setpoint holds until replaced
+    # (latched, e.g. one message from the command line)
+    setpoint.timeout: 0.0
     # setpoints are clamped to at least this, m
     setpoint.min_depth: 0.0
     # setpoints are clamped to at most this, m

@@ -90,7 +90,9 @@ _PLANT = load_yaml_params([AUTOPILOT_YAML], 'plant_sim', PLANT_PARAMS)
 # (no lag, no rate limit) and no actuator-side command timeout (the shipped defaults since
 # issue 10 are a real stern plane's; test_actuator.py covers them).
 IDEAL_HOLD = ('plant_sim:actuator.limit:=0.0', 'plant_sim:actuator.rate_limit:=0.0',
-              'plant_sim:actuator.time_constant:=0.0', 'plant_sim:actuator.command_timeout:=0.0')
+              'plant_sim:actuator.time_constant:=0.0', 'plant_sim:actuator.command_timeout:=0.0',
+              # a setpoint holds until replaced by default; here it goes stale like the state
+              f'depth_controller:setpoint.timeout:={_CTRL["watchdog.timeout"]}')
 TIMEOUT = _CTRL['watchdog.timeout']          # 0.5 s
 SAFE = _CTRL['failsafe.delta_s']             # 0.0 rad
 PERIOD = 1.0 / _CTRL['rate_hz']              # 0.02 s

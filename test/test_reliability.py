@@ -65,7 +65,7 @@ class Probe(Node):
         self.create_subscription(SternPlaneCommand, 'delta_s_cmd',
                                  lambda m: self.cmd_times.append(time.monotonic()), CONTROL_QOS)
         self.create_timer(0.02, self._state)
-        self.create_timer(0.1, self._setpoint)
+        self.sp_timer = self.create_timer(0.1, self._setpoint)
 
     def _state(self):
         if not self.state_on:
@@ -394,3 +394,25 @@ def test_incompatible_qos_is_logged_with_topic_and_policy(ros_context, executor)
     line = next(m for m in lines if 'incompatible QoS' in m)
     print(line)
     assert "'/state'" in line and 'RELIABILITY' in line and '<rclpy' not in line
+
+
+def test_one_setpoint_holds_until_replaced(ros_context, executor):
+    """One setpoint message (``ros2 topic pub --once``) and a live sensor: control goes on
+    with it for 2 s, no failsafe (before the fix: the failsafe after 0.5 s)."""
+    probe = Probe(ros_context)
+    probe.destroy_timer(probe.sp_timer)   # no periodic setpoint
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
+    for n in (probe, ctrl):
+        executor.add_node(n)
+    assert wait_for(lambda: probe.sp_pub.get_subscription_count() >= 1, 10.0, executor)
+    m = DepthSetpoint()
+    m.depth = 7.0
+    probe.sp_pub.publish(m)
+    assert wait_for(lambda: ctrl.autopilot.has_setpoint and ctrl.autopilot.has_state
+                    and ctrl.status is not None and not ctrl.status.failsafe, 5.0, executor)
+    steps0 = ctrl.steps
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 2.0:
+        executor.spin_once(timeout_sec=0.01)
+        assert ctrl.status is None or not ctrl.status.failsafe, ctrl.status.failsafe
+    assert ctrl.status.depth_setpoint == 7.0 and ctrl.steps > steps0 + 50

@@ -54,6 +54,7 @@ class StateSource(Node):
 def test_stale_data_gives_safe_command_then_resumes(ros_context, executor, stop, trigger):
     """Stop one input stream: failsafe within the timeout; restart it: control resumes."""
     over = [f'depth_controller:watchdog.timeout:={TIMEOUT}',
+            f'depth_controller:setpoint.timeout:={TIMEOUT}',
             f'depth_controller:trigger:={trigger}',
             f'depth_controller:failsafe.delta_s:={SAFE}',
             'depth_controller:diagnostics_period:=0.1']

@@ -15,9 +15,10 @@ goes through exactly what ran on the vehicle.
   limit) and ``time_jumps`` counts it. So one bad stamp blocks no later sample.
 - A setpoint is refused when NaN/inf, and clamped to [setpoint_min_depth, setpoint_max_depth]
   (counted and reported) otherwise.
-- Watchdog: when no accepted state or setpoint arrived for ``watchdog_timeout`` (arrival time,
-  on the caller's clock) the output is the failsafe command, reached within the delta_s rate
-  limit; control resumes by itself when data returns.
+- Watchdog: when no accepted state arrived for ``watchdog_timeout`` (arrival time, on the
+  caller's clock), or no setpoint for ``setpoint_timeout`` (judged apart from the sensor;
+  0 = a setpoint holds until replaced), the output is the failsafe command, reached within
+  the delta_s rate limit; control resumes by itself when data returns.
 - Depth envelope: when the measured depth exceeds ``failsafe_max_depth`` the pitch reference is
   replaced by the nose-up ``surfacing_pitch`` whatever the setpoint says.
 """
@@ -179,8 +180,8 @@ class Autopilot:
             return 'no setpoint received'
         if now - self._state_arrival > s.watchdog_timeout:
             return f'state older than {s.watchdog_timeout} s'
-        if now - self._sp_arrival > s.watchdog_timeout:
-            return f'setpoint older than {s.watchdog_timeout} s'
+        if s.setpoint_timeout > 0.0 and now - self._sp_arrival > s.setpoint_timeout:
+            return f'setpoint older than {s.setpoint_timeout} s'
         return ''
 
     def step(self, now):

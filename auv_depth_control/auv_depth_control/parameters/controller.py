@@ -101,6 +101,9 @@ CONTROLLER_PARAMS = (
               0.0, INF),
     ParamSpec('state.frozen_timeout', 0.0, 'a measurement that does not change for this long '
               'is treated as stale, s (0 = off)', 0.0, INF),
+    ParamSpec('setpoint.timeout', 0.0, 'a setpoint older than this is stale (failsafe), s; '
+              '0 = a setpoint holds until replaced (latched, e.g. one message from the '
+              'command line)', 0.0, INF),
     ParamSpec('setpoint.min_depth', 0.0, 'setpoints are clamped to at least this, m',
               -INF, INF),
     ParamSpec('setpoint.max_depth', 100.0, 'setpoints are clamped to at most this, m',
@@ -136,6 +139,7 @@ class NodeSettings:
     state_max_age: float = 0.0
     state_max_future: float = 0.0
     state_time_jump: float = 0.0
+    setpoint_timeout: float = 0.0
 
 
 def _pid(p, loop):
@@ -184,7 +188,8 @@ def controller_from_params(p):
         state_max_depth=p['state.max_depth'], state_max_abs_pitch=p['state.max_abs_pitch'],
         frozen_timeout=p['state.frozen_timeout'], setpoint_min_depth=p['setpoint.min_depth'],
         setpoint_max_depth=p['setpoint.max_depth'], state_max_age=p['state.max_age'],
-        state_max_future=p['state.max_future'], state_time_jump=p['state.time_jump'])
+        state_max_future=p['state.max_future'], state_time_jump=p['state.time_jump'],
+        setpoint_timeout=p['setpoint.timeout'])
     if abs(s.failsafe_delta_s) > cfg.delta_limit:
         raise ConfigError(f'failsafe.delta_s: |{s.failsafe_delta_s}| exceeds delta_limit '
                           f'{cfg.delta_limit}')
