@@ -92,15 +92,15 @@ STEADY = 25                                  # messages (0.5 s) that must agree 
 # exists only inside the two namespaces; differs between runs (see the module docstring)
 SUBNET = f'10.{200 + os.getpid() % 50}.{os.getpid() // 50 % 250}.'
 
+# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
+pytestmark = pytest.mark.timing
+
 PROBE = r"""
 import json, sys, time
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from auv_interfaces.msg import ControllerState, DepthPlaneState, SternPlaneCommand
 from auv_depth_control.runtime import CONTROL_QOS
-
-# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
-pytestmark = pytest.mark.timing
 
 TYPES = {'controller_state': ControllerState, 'state': DepthPlaneState,
          'delta_s_cmd': SternPlaneCommand}
