@@ -267,3 +267,32 @@ def test_bag_metadata_as_rosbag2_writes_it(tmp_path, ros_context, executor, stor
         con = sqlite3.connect(next(bag.glob('*.db3')))
         assert con.execute('SELECT ros_distro FROM schema').fetchone()[0] == 'jazzy'
         con.close()
+
+
+def test_mcap_zstd_chunk_compression(tmp_path, ros_context, executor):
+    """``--compression zstd`` (MCAP): every chunk zstd-compressed, the bag reads back whole
+    (rosbags and the mcap library)."""
+    ns = '/zstd'
+    bag = tmp_path / 'bag'
+    rec = BagRecorder(str(bag), storage='mcap', compression='zstd', context=ros_context,
+                      namespace=ns, topics=['state'])
+    src = Node('plant', context=ros_context, namespace=ns)
+    pub = src.create_publisher(DepthPlaneState, 'state', CONTROL_QOS)
+    for n in (rec, src):
+        executor.add_node(n)
+    assert wait_for(lambda: pub.get_subscription_count() >= 1, 10.0, executor)
+    for k in range(50):
+        pub.publish(DepthPlaneState(depth=float(k)))
+    assert wait_for(lambda: rec.counts[f'{ns}/state'] == 50, 10.0, executor)
+    rec.close()
+    from mcap.reader import make_reader
+    with open(next(bag.glob('*.mcap')), 'rb') as f:
+        reader = make_reader(f)
+        chunks = reader.get_summary().chunk_indexes
+        assert chunks and {c.compression for c in chunks} == {'zstd'}
+        assert sum(1 for _ in reader.iter_messages()) == 50
+    with open_reader(bag) as r:
+        assert r.message_count == 50
+    with pytest.raises(ValueError):
+        BagRecorder(str(tmp_path / 'x'), storage='sqlite3', compression='zstd',
+                    context=ros_context)

@@ -1,7 +1,8 @@
 """recorder: records topics into a rosbag2 bag (sqlite3 or MCAP) with the ``rosbags`` library.
 
     recorder [-o BAG] [-s sqlite3|mcap] [-t TOPIC ...] [--stamp receive|header]
-             [--use-sim-time] [--flush-period S] [--queue-depth N] [--ros-args ...]
+             [--use-sim-time] [--flush-period S] [--queue-depth N] [--compression zstd]
+             [--ros-args ...]
 
 Default topics: ``state``, ``depth_setpoint``, ``delta_s_cmd``, ``controller_state`` (relative:
 resolved in the node's namespace, ``--ros-args -r __ns:=/auv1``), ``/diagnostics`` and
@@ -83,7 +84,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from rosbags.rosbag2 import Writer, WriterError
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Writer, WriterError
 from std_msgs.msg import Header
 
 from auv_depth_control.bag.definitions import (
@@ -107,6 +108,7 @@ from auv_depth_control.runtime import CONTROL_QOS, split_ros_args
 
 __all__ = ['BagRecorder', 'main']
 STAMPS = ('receive', 'header')
+COMPRESSIONS = ('none', 'zstd')   # lz4: not written by rosbags
 _WRITE_ERRORS = (OSError, sqlite3.Error, WriterError)
 
 
@@ -127,8 +129,12 @@ class _Channel:
 class BagRecorder(Node):
     def __init__(self, output, topics=DEFAULT_TOPICS, storage='sqlite3', stamp='receive',
                  flush_period=0.5, discovery_period=0.2, queue_depth=1000,
-                 node_name='recorder', **kwargs):
+                 node_name='recorder', compression='none', **kwargs):
         super().__init__(node_name, **kwargs)
+        if compression not in COMPRESSIONS:
+            raise ValueError(f'compression must be one of {COMPRESSIONS}, not {compression!r}')
+        if compression != 'none' and storage != 'mcap':
+            raise ValueError('--compression: MCAP chunk compression only (-s mcap)')
         if storage not in STORAGES:
             raise ValueError(f'storage must be one of {sorted(STORAGES)}, not {storage!r}')
         if stamp not in STAMPS:
@@ -153,6 +159,8 @@ class BagRecorder(Node):
         self._last_state_ns = 0
         self.writer = Writer(output, version=Writer.VERSION_LATEST,
                              storage_plugin=STORAGES[storage])
+        if compression == 'zstd':   # each MCAP chunk zstd-compressed (rosbags: STORAGE mode)
+            self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
         self.progress_pub = self.create_publisher(Header, 'recorder_progress', CONTROL_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -378,6 +386,8 @@ def _parser():
                    help='seconds between flushes to disk (bounds the loss on kill -9)')
     p.add_argument('--discovery-period', type=float, default=0.2, metavar='S',
                    help='seconds between polls of the graph for new topics')
+    p.add_argument('--compression', choices=COMPRESSIONS, default='none',
+                   help='MCAP chunk compression (zstd; lz4 is not available in rosbags)')
     p.add_argument('--queue-depth', type=int, default=1000, metavar='N',
                    help='subscription history depth')
     return p
@@ -402,7 +412,8 @@ def main(args=None):
         node = BagRecorder(output, topics=opts.topics, storage=opts.storage, stamp=stamp,
                            flush_period=opts.flush_period,
                            discovery_period=opts.discovery_period,
-                           queue_depth=opts.queue_depth, parameter_overrides=overrides)
+                           queue_depth=opts.queue_depth, compression=opts.compression,
+                           parameter_overrides=overrides)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop and rclpy.ok() and node.error is None:
