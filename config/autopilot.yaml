@@ -54,15 +54,16 @@
     initial.depth: 0.0
     # initial pitch, rad
     initial.pitch: 0.0
-    # |delta_s| limit, rad (0 = off)
-    actuator.limit: 0.0
+    # |delta_s| limit, rad (0 = the ideal actuator of the paper; commands beyond pi/2, the
+    # mechanical range, are refused whatever it is)
+    actuator.limit: 0.4
     # delta_s rate limit, rad/s (0 = off)
-    actuator.rate_limit: 0.0
+    actuator.rate_limit: 0.5
     # first-order actuator lag, s (0 = off)
-    actuator.time_constant: 0.0
+    actuator.time_constant: 0.1
     # wall-clock mode: with no command for this long, apply actuator.failsafe_command (the
     # actuator-side failsafe), s (0 = off)
-    actuator.command_timeout: 0.0
+    actuator.command_timeout: 0.5
     # stern-plane angle applied after the command timeout, rad
     actuator.failsafe_command: 0.0
     # depth sensor noise std, m
@@ -279,8 +280,18 @@
     # timer/event trigger: a state whose stamp is older than this on arrival (clock of the node) is
     # rejected, s (0 = off)
     state.max_age: 0.0
+    # timer/event trigger: a state stamped more than this ahead of the clock of the node is
+    # rejected, s (0 = off)
+    state.max_future: 0.5
+    # a state stamped more than this before the last accepted one means the clock went back
+    # (restarted simulation): accepted, the loops re-initialised bumplessly, s (0 = never: such
+    # samples are rejected)
+    state.time_jump: 1.0
     # a measurement that does not change for this long is treated as stale, s (0 = off)
     state.frozen_timeout: 0.0
+    # a setpoint older than this is stale (failsafe), s; 0 = a setpoint holds until replaced
+    # (latched, e.g. one message from the command line)
+    setpoint.timeout: 0.0
     # setpoints are clamped to at least this, m
     setpoint.min_depth: 0.0
     # setpoints are clamped to at most this, m

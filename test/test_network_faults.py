@@ -80,6 +80,11 @@ from auv_plant_sim.simulator import DepthPlanePlant
 pytestmark = pytest.mark.timing
 
 _CTRL = load_yaml_params([AUTOPILOT_YAML], 'depth_controller', CONTROLLER_PARAMS)
+# The exact ZOH check during the cut needs the ideal actuator and no actuator-side command
+# timeout (the shipped defaults since issue 10 are a real stern plane's: with them the plant
+# applies actuator.failsafe_command 0.5 s into the cut; test_actuator.py covers that).
+IDEAL_HOLD = ('plant_sim:actuator.limit:=0.0', 'plant_sim:actuator.rate_limit:=0.0',
+              'plant_sim:actuator.time_constant:=0.0', 'plant_sim:actuator.command_timeout:=0.0')
 TIMEOUT = _CTRL['watchdog.timeout']          # 0.5 s
 SAFE = _CTRL['failsafe.delta_s']             # 0.0 rad
 PERIOD = 1.0 / _CTRL['rate_hz']              # 0.02 s
@@ -89,6 +94,9 @@ START_TIMEOUT = 45.0                         # s for start-up and discovery acro
 STEADY = 25                                  # messages (0.5 s) that must agree after a change
 # exists only inside the two namespaces; differs between runs (see the module docstring)
 SUBNET = f'10.{200 + os.getpid() % 50}.{os.getpid() // 50 % 250}.'
+
+# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
+pytestmark = pytest.mark.timing
 
 PROBE = r"""
 import json, sys, time
@@ -277,7 +285,7 @@ def test_link_cut_gives_failsafe_then_control_resumes(two_hosts, domain_id):
     resumes by itself."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET',
                PYTHONUNBUFFERED='1')
-    args = params_args(AUTOPILOT_YAML)
+    args = params_args(AUTOPILOT_YAML, overrides=IDEAL_HOLD)
     h = two_hosts
     h.spawn('plant', 'plant_sim', [executable('auv_plant_sim', 'plant_sim')] + args, env)
     # No delta_s rate limit on the controller: the failsafe command is then reached in one

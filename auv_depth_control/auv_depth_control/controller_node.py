@@ -11,11 +11,17 @@ match ``rate_hz``, the period the controller is discretized for). ``trigger: sta
 step per state sample once the setpoint of the same stamp is in (simulation-time lockstep:
 deterministic). In all modes a wall-clock watchdog publishes the failsafe command when the data
 goes stale, and control resumes by itself.
+
+One source per input: the graph is checked every 0.25 s (steady clock); while ``state`` or
+``depth_setpoint`` has more than one publisher, every sample of that input is refused (rclpy
+gives no publisher id per message to keep to the first one), so the watchdog commands the
+failsafe, and /diagnostics reports ERROR naming the topic and the count.
 """
 
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -24,7 +30,16 @@ from auv_depth_control.autopilot import Autopilot, ERROR, OK, WARN
 from auv_depth_control.lockstep import LockstepPairing
 from auv_depth_control.parameters.controller import controller_from_params, NODE_PARAMS
 from auv_depth_control.parameters.ros import ParameterSet
-from auv_depth_control.runtime import CONTROL_QOS, ns_to_stamp, run_node, stamp_to_ns, stamp_to_sec
+from auv_depth_control.runtime import (
+    CONTROL_QOS,
+    incompatible_qos_message,
+    ns_to_stamp,
+    Periodic,
+    run_node,
+    stamp_to_ns,
+    stamp_to_sec,
+    Throttle,
+)
 from auv_interfaces.msg import (
     ControllerState,
     DepthPlaneState,
@@ -36,6 +51,9 @@ _LEVEL = {OK: DiagnosticStatus.OK, WARN: DiagnosticStatus.WARN, ERROR: Diagnosti
 
 
 class DepthControllerNode(Node):
+    PARAMS = NODE_PARAMS   # run_node checks the parameter files against these first
+    BUILD = staticmethod(controller_from_params)
+
     def __init__(self, **kwargs):
         super().__init__('depth_controller', **kwargs)
         self.params = ParameterSet(self, NODE_PARAMS, controller_from_params, self._apply)
@@ -50,27 +68,51 @@ class DepthControllerNode(Node):
         self._last_cmd_stamp = None   # ns
         self._last_cmd = None
         self.steps = 0
+        self._last_cmd_mono = None   # steady time of the last command sent
+        self._state_warn, self._sp_warn = Throttle(2.0), Throttle(2.0)
         log = self.get_logger()
-        qos_events = SubscriptionEventCallbacks(
-            incompatible_qos=lambda e: log.error(f'incompatible QoS on a subscription: {e}'))
         self.cmd_pub = self.create_publisher(
             SternPlaneCommand, 'delta_s_cmd', CONTROL_QOS,
-            event_callbacks=PublisherEventCallbacks(
-                incompatible_qos=lambda e: log.error(f'incompatible QoS on delta_s_cmd: {e}')))
+            event_callbacks=PublisherEventCallbacks(incompatible_qos=lambda e: log.error(
+                incompatible_qos_message(self.resolve_topic_name('delta_s_cmd'), e, 'sub'))))
         self.state_pub = self.create_publisher(ControllerState, 'controller_state', CONTROL_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(DepthPlaneState, 'state', self._on_state, CONTROL_QOS,
-                                 event_callbacks=qos_events)
-        self.create_subscription(DepthSetpoint, 'depth_setpoint', self._on_setpoint,
-                                 CONTROL_QOS, event_callbacks=qos_events)
+        for cls, topic, cb in ((DepthPlaneState, 'state', self._on_state),
+                               (DepthSetpoint, 'depth_setpoint', self._on_setpoint)):
+            name = self.resolve_topic_name(topic)
+            self.create_subscription(cls, topic, cb, CONTROL_QOS, event_callbacks=(
+                SubscriptionEventCallbacks(incompatible_qos=lambda e, t=name: log.error(
+                    incompatible_qos_message(t, e, 'pub')))))
+        # Each periodic task runs on its timer and, when the executor is late with it (an
+        # input flood), from the input callbacks (runtime.Periodic).
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep or self.event:
-            self.create_timer(min(0.05, settings.watchdog_timeout / 4.0), self._watchdog,
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
-        else:
-            self.create_timer(self.dt, self._on_timer)
-        self.create_timer(p['diagnostics_period'], self._publish_diagnostics,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+            loop = Periodic(min(0.05, settings.watchdog_timeout / 4.0), self._watchdog)
+            self.create_timer(loop.period, loop.from_timer, clock=steady)
+        else:   # on the node's clock, as the timer (simulation time when use_sim_time)
+            loop = Periodic(self.dt, self._on_timer,
+                            clock=lambda: self.get_clock().now().nanoseconds * 1e-9)
+            self.create_timer(self.dt, loop.from_timer)
+        diag = Periodic(p['diagnostics_period'], self._publish_diagnostics)
+        self.create_timer(diag.period, diag.from_timer, clock=steady)
+        graph = Periodic(0.25, self._check_sources)
+        self.create_timer(graph.period, graph.from_timer, clock=steady)
+        self.periodic = (loop, diag, graph)
+        self.sources = {'state': 0, 'depth_setpoint': 0}   # publishers seen on each input
+        self._use_sim_time = bool(self.get_parameter('use_sim_time').value)
+        self.add_on_set_parameters_callback(self._refuse_clock_change)
         log.info(f'mode {cfg.mode}, {p["rate_hz"]} Hz, trigger {p["trigger"]}')
+
+    def _refuse_clock_change(self, params):
+        self._poll()   # a parameter storm must not starve the loop either
+        # A clock change at run time would stop a timer-driven loop (no /clock yet) while
+        # the last status still says ok: the clock is chosen at start.
+        for p in params:
+            if p.name == 'use_sim_time' and bool(p.value) != self._use_sim_time:
+                return SetParametersResult(
+                    successful=False, reason='use_sim_time: set it at start (--ros-args -p '
+                    'use_sim_time:=true), not at run time')
+        return SetParametersResult(successful=True)
 
     def _apply(self, built):
         cfg, settings = built
@@ -78,7 +120,26 @@ class DepthControllerNode(Node):
         self.get_logger().info(f'parameters updated (mode {cfg.mode})')
 
     # -- inputs ----------------------------------------------------------------------------
+    def _check_sources(self):
+        for topic in self.sources:
+            n = self.count_publishers(topic)
+            if n > 1 and self.sources[topic] <= 1:
+                self.get_logger().error(f'{n} publishers on {topic}: refusing every sample '
+                                        'until one is left')
+            elif n <= 1 < self.sources[topic]:
+                self.get_logger().info(f'one publisher on {topic} again')
+            self.sources[topic] = n
+
+    def _several(self, topic):
+        n = self.sources[topic]
+        return f'{n} publishers on {topic} (one source expected)' if n > 1 else ''
+
+    def _poll(self):
+        for task in self.periodic:
+            task.poll()
+
     def _on_state(self, msg):
+        self._poll()
         stamp = stamp_to_sec(msg.header.stamp)
         stamp_ns = stamp_to_ns(msg.header.stamp)
         if self.lockstep and stamp_ns == self._last_cmd_stamp and self._last_cmd is not None:
@@ -88,22 +149,43 @@ class DepthControllerNode(Node):
             return   # re-sent while we wait for its setpoint
         age = None if self.lockstep else \
             self.get_clock().now().nanoseconds * 1e-9 - stamp
+        if (reason := self._several('state')):
+            self.autopilot.rejected_state += 1
+            if self._state_warn.ready():
+                self.get_logger().warn(f'state rejected: {reason}')
+            return
+        jumps = self.autopilot.time_jumps
         reason = self.autopilot.on_state(stamp, msg.depth, msg.depth_rate, msg.pitch,
                                          msg.pitch_rate, time.monotonic(), age,
                                          msg.speed if msg.has_speed else None)
         if reason:
-            self.get_logger().warn(f'state rejected: {reason}', throttle_duration_sec=2.0)
+            if self._state_warn.ready():
+                self.get_logger().warn(f'state rejected: {reason}')
             return
+        if self.autopilot.time_jumps != jumps:
+            self.get_logger().warn(f'time went back to {stamp:.3f} s (restarted simulation or '
+                                   'clock reset): loops re-initialised, control goes on')
+            if self.lockstep:   # a setpoint of the new time base may already be in
+                sp, self.pairing = self.pairing.setpoint_stamp, LockstepPairing()
+                self.pairing.setpoint_stamp = sp if sp == stamp_ns else None
+                self._last_cmd_stamp = None
         if self.lockstep:
             self._answer(self.pairing.offer_state(stamp_ns), msg.header.stamp)
         elif self.event:
             self._control(self.get_clock().now().to_msg())
 
     def _on_setpoint(self, msg):
+        self._poll()
+        if (reason := self._several('depth_setpoint')):
+            self.autopilot.rejected_setpoint += 1
+            if self._sp_warn.ready():
+                self.get_logger().warn(f'setpoint refused: {reason}')
+            return
         reason = self.autopilot.on_setpoint(msg.depth, msg.depth_rate if msg.has_depth_rate
                                             else None, time.monotonic())
         if reason:
-            self.get_logger().warn(f'setpoint refused: {reason}', throttle_duration_sec=2.0)
+            if self._sp_warn.ready():
+                self.get_logger().warn(f'setpoint refused: {reason}')
             return
         if self.lockstep:
             self._answer(self.pairing.offer_setpoint(stamp_to_ns(msg.header.stamp)))
@@ -124,10 +206,16 @@ class DepthControllerNode(Node):
         # Lockstep: until both inputs have arrived once, the loop is not up yet: a command
         # stamped with the initial sim time would be taken for the answer to the first state
         # and make the run depend on discovery timing. After that, stale data -> failsafe.
+        # In lockstep a state that stopped coming means the plant, which owns the time, has
+        # finished or died: nobody waits for a command, none is sent (a finished run ends
+        # cleanly; /diagnostics reports ERROR 'no command sent'). A setpoint that goes stale
+        # while the plant waits is answered with the failsafe.
         a = self.autopilot
-        if self.event and a.stale_reason(time.monotonic()):
+        now = time.monotonic()
+        if self.event and a.stale_reason(now):
             self._control(self.get_clock().now().to_msg())
-        elif a.has_state and a.has_setpoint and a.stale_reason(time.monotonic()):
+        elif a.has_state and a.has_setpoint and a.stale_reason(now) and not (
+                self.lockstep and a.state_age(now) > a.settings.watchdog_timeout):
             self._control(self.get_clock().now().to_msg())
 
     def _control(self, stamp):
@@ -143,6 +231,7 @@ class DepthControllerNode(Node):
         cmd.header.stamp = stamp
         cmd.delta_s = r.delta_s
         self.cmd_pub.publish(cmd)
+        self._last_cmd_mono = time.monotonic()
         self._last_cmd_stamp, self._last_cmd = stamp_to_ns(stamp), cmd
         self.state_pub.publish(self._state_msg(stamp, r))
 
@@ -170,8 +259,17 @@ class DepthControllerNode(Node):
         a, r = self.autopilot, self.status
         st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: depth autopilot',
                               hardware_id='auv')
-        if r is None:
+        silent = None if self._last_cmd_mono is None else time.monotonic() - self._last_cmd_mono
+        several = '; '.join(filter(None, (self._several(t) for t in self.sources)))
+        if several:
+            st.level, st.message = DiagnosticStatus.ERROR, f'{several}: inputs refused'
+        elif r is None:
             st.level, st.message = DiagnosticStatus.ERROR, 'no control step yet'
+        elif silent > a.settings.watchdog_timeout:
+            # Judged on the steady clock: a loop that stopped (a timer on a clock that does
+            # not run) is an error whatever the last step said.
+            st.level = DiagnosticStatus.ERROR
+            st.message = f'no command sent for {silent:.2f} s'
         else:
             st.level = _LEVEL[r.status]
             if r.status == ERROR:
@@ -187,6 +285,7 @@ class DepthControllerNode(Node):
             ('rejected_state_samples', a.rejected_state),
             ('rejected_setpoints', a.rejected_setpoint),
             ('clamped_setpoints', a.clamped_setpoint), ('stale_events', a.stale_events),
+            ('time_jumps', a.time_jumps),
             ('delta_s', r.delta_s if r else 'n/a'))]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()

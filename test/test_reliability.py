@@ -1,0 +1,418 @@
+"""Reliability of the controller node under hostile inputs (issue 10), each over real DDS with
+the node in its own process started from the path `ros2 run` uses:
+
+- flood: a 10 kHz flood of duplicate-stamp state samples for 3 s never stops the control loop
+  nor the watchdog. The good 50 Hz state stops when the flood starts: from then on the timer
+  trigger steps at 50 Hz (the failsafe once the state is stale), the event trigger's watchdog
+  sends the failsafe every 50 ms once the state is stale (``watchdog.timeout`` 0.5 s). Measured:
+  the largest gap between two commands from flood start + 0.7 s to its end (before the fix:
+  1.1-2.6 s, rclpy's throttled logging of each rejected sample cost 0.9 ms and the
+  EventsExecutor's timers waited behind the backlog).
+- future stamp: one sample stamped an hour ahead never locks the sensor out (rejected by
+  ``state.max_future``; with that check off, the next good sample is a time jump back).
+- time going back: the plant restarted at t = 0 in simulation-time lockstep; the controller
+  re-initialises and the new run goes on.
+- ``use_sim_time`` at run time is refused; a loop whose clock stopped is an ERROR in
+  /diagnostics (judged on the steady clock from the controller's own output).
+"""
+
+import os
+import subprocess
+import sys
+import threading
+import time
+
+from ament_index_python.packages import get_package_prefix
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, REPO, wait_for
+from rosgraph_msgs.msg import Clock
+
+from auv_depth_control.controller_node import DepthControllerNode
+from auv_depth_control.runtime import CONTROL_QOS, Periodic, sec_to_stamp, Throttle
+from auv_depth_control.setpoint_node import SetpointNode
+from auv_interfaces.msg import DepthPlaneState, DepthSetpoint, SternPlaneCommand
+from auv_plant_sim.plant_sim_node import PlantSimNode
+
+pytestmark = pytest.mark.timing
+
+FLOOD_RATE = 10000.0   # Hz
+FLOOD_TIME = 3.0       # s
+MAX_GAP = 0.25         # s between two commands under the flood (50 Hz loop: 20 ms nominal)
+STORM_MAX_GAP = 0.1    # s between two commands under the parameter storm
+
+
+def executable(package, name):
+    return os.path.join(get_package_prefix(package), 'lib', package, name)
+
+
+class Probe(Node):
+    """Feeds a plausible 50 Hz state and a 10 Hz setpoint; records command arrival times."""
+
+    def __init__(self, context, **kwargs):
+        super().__init__('probe', context=context, **kwargs)
+        self.cmd_times = []
+        self.state_on = True
+        self.depth = 5.0
+        self.clock_on = False
+        self.diag = []
+        self.clock_pub = self.create_publisher(Clock, '/clock', 10)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, 10)
+        self.state_pub = self.create_publisher(DepthPlaneState, 'state', CONTROL_QOS)
+        self.sp_pub = self.create_publisher(DepthSetpoint, 'depth_setpoint', CONTROL_QOS)
+        self.create_subscription(SternPlaneCommand, 'delta_s_cmd',
+                                 lambda m: self.cmd_times.append(time.monotonic()), CONTROL_QOS)
+        self.create_timer(0.02, self._state)
+        self.sp_timer = self.create_timer(0.1, self._setpoint)
+
+    def _state(self):
+        if not self.state_on:
+            return
+        self.publish_state(self.get_clock().now().to_msg())
+
+    def publish_state(self, stamp):
+        if self.clock_on:
+            self.clock_pub.publish(Clock(clock=stamp))
+        m = DepthPlaneState()
+        m.header.stamp = stamp
+        m.depth = self.depth
+        self.depth += 1e-3
+        self.state_pub.publish(m)
+
+    def _setpoint(self):
+        m = DepthSetpoint()
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.depth = 5.0
+        self.sp_pub.publish(m)
+
+
+def _env(domain_id):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1')
+    env['PYTHONPATH'] = os.path.join(REPO, 'test') + os.pathsep + env.get('PYTHONPATH', '')
+    return env
+
+
+@pytest.mark.parametrize('trigger', ['timer', 'event'])
+def test_flood_of_duplicate_stamps_keeps_the_loop_running(ros_context, executor, domain_id,
+                                                          tmp_path, trigger):
+    """10 kHz of duplicate-stamp state samples for 3 s: the command stream never stops for
+    more than MAX_GAP (before the fix: 1.6-2.8 s with no command at all)."""
+    env = _env(domain_id)
+    log = open(tmp_path / 'controller.log', 'w')
+    ctrl = subprocess.Popen(
+        [executable('auv_depth_control', 'depth_controller'),
+         *params_args(AUTOPILOT_YAML, overrides=[f'trigger:={trigger}'])],
+        env=env, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        probe = Probe(ros_context)
+        executor.add_node(probe)
+        assert wait_for(lambda: len(probe.cmd_times) > 25, 30.0, executor), 'no control'
+        flood = subprocess.Popen([sys.executable, os.path.join(REPO, 'test', 'flood_source.py'),
+                                  str(FLOOD_RATE), str(FLOOD_TIME), '0.5'],
+                                 env=env, stdout=subprocess.PIPE, text=True)
+        lines = []
+        reader = threading.Thread(target=lambda: lines.extend(
+            (time.monotonic(), line) for line in flood.stdout), daemon=True)
+        reader.start()
+        assert wait_for(lambda: lines, 30.0, executor), 'flood did not start'
+        t_start = lines[0][0]
+        probe.state_on = False
+        t0 = time.monotonic()
+        while flood.poll() is None and time.monotonic() - t0 < 30.0:
+            executor.spin_once(timeout_sec=0.01)
+        reader.join(5.0)
+        t_end = lines[-1][0]
+        sent = int(lines[-1][1])
+        times = [t for t in probe.cmd_times if t_start + 0.7 <= t <= t_end]
+        gaps = [b - a for a, b in zip([t_start + 0.7] + times, times + [t_end])]
+        gap = max(gaps)
+        print(f'trigger {trigger}: {sent} duplicate samples sent in {FLOOD_TIME} s, '
+              f'{len(times)} commands in {t_end - t_start - 0.7:.2f} s, '
+              f'largest gap {gap * 1e3:.1f} ms')
+        assert sent > FLOOD_RATE * FLOOD_TIME * 0.3, sent
+        assert gap < MAX_GAP, gap
+    finally:
+        ctrl.terminate()
+        ctrl.wait(timeout=10)
+        log.close()
+
+
+class FakeClock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_periodic_runs_from_poll_when_the_timer_is_late_and_never_twice():
+    """A late timer is covered by poll(); the timer's late tick is then skipped; phase kept."""
+    clock, runs = FakeClock(), []
+    task = Periodic(0.02, lambda: runs.append(clock.t), clock=clock)
+    task.from_timer()                 # t = 0: first run
+    for k in range(1, 200):           # the timer is starved; inputs arrive every 1 ms
+        clock.t = k * 0.001
+        task.poll()
+    assert len(runs) == 10            # 0, 0.025, 0.045, ... : one per period
+    assert max(b - a for a, b in zip(runs, runs[1:])) <= 0.026
+    clock.t = runs[-1] + 0.001        # the starved timer tick finally comes: skipped
+    task.from_timer()
+    assert len(runs) == 10
+
+
+def test_throttle_passes_one_call_per_period():
+    clock = FakeClock()
+    th = Throttle(2.0, clock=clock)
+    assert th.ready()
+    clock.t = 1.9
+    assert not th.ready()
+    clock.t = 2.0
+    assert th.ready()
+    assert th.suppressed == 1
+
+
+@pytest.mark.parametrize('max_future', [0.5, 0.0])
+def test_one_future_stamp_never_locks_the_sensor_out(ros_context, executor, max_future):
+    """A sample stamped an hour ahead: the next good sample is accepted within 0.1 s (before
+    the fix: every later sample refused for the hour). With ``state.max_future`` on it is
+    rejected; off, it is accepted and the next good sample counts as a time jump."""
+    probe = Probe(ros_context)
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
+        AUTOPILOT_YAML, overrides=[f'state.max_future:={max_future}']))
+    for n in (probe, ctrl):
+        executor.add_node(n)
+    ap = ctrl.autopilot
+    assert wait_for(lambda: ap.has_state and ap.has_setpoint, 10.0, executor)
+    now = probe.get_clock().now().nanoseconds * 1e-9
+    probe.publish_state(sec_to_stamp(now + 3600.0))
+    t_bad = time.monotonic()
+    assert wait_for(lambda: ap.rejected_state + ap.time_jumps >= 1, 2.0, executor)
+    assert wait_for(lambda: ap.state.stamp < now + 1.0 and ap.state.stamp > now, 2.0,
+                    executor), 'sensor locked out by one future stamp'
+    recovered = time.monotonic() - t_bad
+    print(f'max_future {max_future}: next good sample accepted {recovered * 1e3:.0f} ms after'
+          ' the future stamp')
+    assert recovered < 0.1 + 0.2   # one state period (20 ms) + scheduling on a loaded machine
+    assert (ap.time_jumps == 0) == (max_future > 0.0)
+    stamp0 = ap.state.stamp
+    assert wait_for(lambda: ap.state.stamp > stamp0 + 0.5, 2.0, executor), 'no later samples'
+
+
+def test_restarted_simulation_is_followed(ros_context, executor):
+    """Lockstep: run the plant to t = 3 s, destroy it, start a new one (its clock restarts at
+    0): the controller re-initialises and the new run reaches t = 3 s (before the fix it refused
+    every new state: the new plant waited for ever for its first command)."""
+    over = ['plant_sim:sim.duration:=3.0', 'plant_sim:sim.lockstep_timeout:=0.2']
+    args = params_args(AUTOPILOT_YAML, LOCKSTEP_YAML, overrides=over)
+    sp = SetpointNode(context=ros_context, cli_args=args)
+    ctrl = DepthControllerNode(context=ros_context, cli_args=args)
+    plant = PlantSimNode(context=ros_context, cli_args=args)
+    for n in (sp, ctrl, plant):
+        executor.add_node(n)
+    assert wait_for(lambda: plant.done, 60.0, executor), 'first run did not finish'
+    executor.remove_node(plant)
+    plant.destroy_node()
+    plant = PlantSimNode(context=ros_context, cli_args=args)
+    executor.add_node(plant)
+    t0 = time.monotonic()
+    assert wait_for(lambda: plant.commands_received > 0, 10.0, executor), \
+        'the controller never answered the restarted plant'
+    first = time.monotonic() - t0
+    assert wait_for(lambda: plant.done, 60.0, executor), 'second run did not finish'
+    print(f'restarted plant: first command after {first:.2f} s (discovery included), '
+          f'time jumps seen {ctrl.autopilot.time_jumps}')
+    assert ctrl.autopilot.time_jumps == 1
+    assert plant.commands_received >= 150
+
+
+def test_use_sim_time_at_run_time_is_refused(ros_context, executor):
+    """Switching the clock of a running controller would stop its timer: refused."""
+    probe = Probe(ros_context)
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
+    for n in (probe, ctrl):
+        executor.add_node(n)
+    assert wait_for(lambda: len(probe.cmd_times) > 10, 10.0, executor)
+    res = ctrl.set_parameters([Parameter('use_sim_time', value=True)])[0]
+    assert not res.successful and 'use_sim_time' in res.reason
+    n0 = len(probe.cmd_times)
+    assert wait_for(lambda: len(probe.cmd_times) > n0 + 10, 2.0, executor), 'loop stopped'
+
+
+def test_a_stopped_loop_is_an_error_in_diagnostics(ros_context, executor):
+    """Simulation time that stops (no more /clock) while the state keeps coming: the timer
+    loop stops; /diagnostics says ERROR 'no command sent' within the watchdog timeout plus
+    two diagnostics periods (before the fix: OK 'ok' for ever)."""
+    probe = Probe(ros_context, parameter_overrides=[Parameter('use_sim_time', value=True)])
+    probe.clock_on = True
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
+        AUTOPILOT_YAML, overrides=['use_sim_time:=true', 'diagnostics_period:=0.1']))
+    for n in (probe, ctrl):
+        executor.add_node(n)
+    # The probe's own clock follows /clock: drive it from wall time until the loop runs.
+    t_sim = [1.0]
+
+    def tick():
+        t_sim[0] += 0.02
+        probe.publish_state(sec_to_stamp(t_sim[0]))
+    probe.state_on = False
+    timer = probe.create_timer(0.02, tick, clock=Clock_steady())
+    assert wait_for(lambda: len(probe.cmd_times) > 10, 10.0, executor), 'no control'
+    assert wait_for(lambda: _level(probe) in (DiagnosticStatus.OK, DiagnosticStatus.WARN), 5.0,
+                    executor), probe.diag[-1:]
+    probe.clock_on = False      # time stops; the (stale-stamped) state keeps coming
+    t_stop = time.monotonic()
+    assert wait_for(lambda: _level(probe) == DiagnosticStatus.ERROR, 3.0, executor), \
+        'diagnostics still OK with no command'
+    print(f'stopped loop reported after {time.monotonic() - t_stop:.2f} s: '
+          f'{probe.diag[-1].status[0].message}')
+    assert 'no command sent' in probe.diag[-1].status[0].message
+    probe.destroy_timer(timer)
+
+
+def Clock_steady():
+    from rclpy.clock import Clock as RosClock
+    from rclpy.clock import ClockType
+    return RosClock(clock_type=ClockType.STEADY_TIME)
+
+
+def _level(probe):
+    return probe.diag[-1].status[0].level if probe.diag else None
+
+
+def test_two_sources_on_state_are_an_error_and_refused(ros_context, executor):
+    """A second publisher with other data on ``state``: within 0.5 s /diagnostics says ERROR
+    'publishers on state' and no sample of either is used (before the fix: the depth jumped
+    between the sources 54 times in 10 s); once it is gone, control resumes."""
+    probe = Probe(ros_context)
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
+        AUTOPILOT_YAML, overrides=['diagnostics_period:=0.1']))
+    for n in (probe, ctrl):
+        executor.add_node(n)
+    ap = ctrl.autopilot
+    assert wait_for(lambda: len(probe.cmd_times) > 10, 10.0, executor)
+    rogue = Node('rogue', context=ros_context)
+    pub = rogue.create_publisher(DepthPlaneState, 'state', CONTROL_QOS)
+
+    def lie():
+        m = DepthPlaneState()
+        m.header.stamp = rogue.get_clock().now().to_msg()
+        m.depth = 50.0
+        pub.publish(m)
+    rogue.create_timer(0.02, lie)
+    executor.add_node(rogue)
+    t0 = time.monotonic()
+    assert wait_for(lambda: _level(probe) == DiagnosticStatus.ERROR
+                    and 'publishers on state' in probe.diag[-1].status[0].message, 3.0,
+                    executor), probe.diag[-1:]
+    print(f'two sources reported after {time.monotonic() - t0:.2f} s: '
+          f'{probe.diag[-1].status[0].message}')
+    held, n0 = ap.state, ap.rejected_state
+    t1 = time.monotonic()
+    while time.monotonic() - t1 < 1.0:
+        executor.spin_once(timeout_sec=0.01)
+        assert ap.state is held, 'a sample was used while two sources publish'
+    assert ap.rejected_state > n0 + 40
+    executor.remove_node(rogue)
+    rogue.destroy_node()
+    assert wait_for(lambda: _level(probe) in (DiagnosticStatus.OK, DiagnosticStatus.WARN), 5.0,
+                    executor), probe.diag[-1:]
+
+
+def test_parameter_storm_keeps_the_loop_running(ros_context, executor, domain_id, tmp_path):
+    """1,000 random set_parameters (types, shapes, values), 4 in flight, on a controller in its
+    own process: the command stream never stops for more than STORM_MAX_GAP (before the fix:
+    gaps up to 0.65 s reported, 0.13 s measured here, 0.30 s with the 1e6 array; after: 75
+    ms; the parameter callbacks now run the overdue control step first). A 1e6-element array
+    is not in this storm: rclpy converts it (about 0.3 s in the generated message setters)
+    before any callback of the node can refuse it; see the next test for the node's part."""
+    env = _env(domain_id)
+    log = open(tmp_path / 'controller.log', 'w')
+    ctrl = subprocess.Popen(
+        [executable('auv_depth_control', 'depth_controller'), *params_args(AUTOPILOT_YAML)],
+        env=env, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        probe = Probe(ros_context)
+        executor.add_node(probe)
+        assert wait_for(lambda: len(probe.cmd_times) > 25, 30.0, executor), 'no control'
+        storm = subprocess.Popen([sys.executable, os.path.join(REPO, 'test', 'param_storm.py'),
+                                  'depth_controller', '1000'],
+                                 env=env, stdout=subprocess.PIPE, text=True)
+        lines = []
+        reader = threading.Thread(target=lambda: lines.extend(
+            (time.monotonic(), line) for line in storm.stdout), daemon=True)
+        reader.start()
+        assert wait_for(lambda: lines, 30.0, executor), 'storm did not start'
+        t_start = lines[0][0]
+        t0 = time.monotonic()
+        while storm.poll() is None and time.monotonic() - t0 < 180.0:
+            executor.spin_once(timeout_sec=0.01)
+        reader.join(5.0)
+        t_end = lines[-1][0]
+        assert lines[-1][1].startswith('done'), 'storm did not finish'
+        _, took, big = lines[-1][1].split()
+        times = [t for t in probe.cmd_times if t_start <= t <= t_end]
+        gaps = [b - a for a, b in zip([t_start] + times, times + [t_end])]
+        print(f'storm of 1000 in {float(took):.2f} s: {len(times)} commands, largest gap '
+              f'{max(gaps) * 1e3:.1f} ms')
+        assert max(gaps) < STORM_MAX_GAP, max(gaps)
+    finally:
+        ctrl.terminate()
+        ctrl.wait(timeout=10)
+        log.close()
+
+
+def test_a_huge_array_is_refused_at_once(ros_context, executor):
+    """A 1e6-element array: refused by the schema's length bound (64) before any entry is
+    looked at, in the node's callbacks within 20 ms (before the fix: 0.25 s, every entry
+    converted and checked)."""
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
+    p = Parameter('fuzzy.e.points', value=[0.5] * 1_000_000)
+    t0 = time.perf_counter()
+    res = ctrl.set_parameters([p])[0]
+    took = time.perf_counter() - t0
+    print(f'1e6-element array refused in {took * 1e3:.1f} ms: {res.reason}')
+    assert not res.successful and 'at most 64' in res.reason
+    assert took < 0.02
+    ctrl.destroy_node()
+
+
+def test_incompatible_qos_is_logged_with_topic_and_policy(ros_context, executor):
+    """A best-effort publisher on ``state`` (the controller requests reliable): the log line
+    names the topic and the policy (before the fix: '<rclpy._rclpy_pybind11...>')."""
+    from rclpy.qos import qos_profile_sensor_data
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
+    lines = []
+    ctrl.get_logger().error = lambda msg, **kw: lines.append(msg)
+    other = Node('best_effort', context=ros_context)
+    other.create_publisher(DepthPlaneState, 'state', qos_profile_sensor_data)
+    for n in (ctrl, other):
+        executor.add_node(n)
+    assert wait_for(lambda: any('incompatible QoS' in m for m in lines), 10.0, executor)
+    line = next(m for m in lines if 'incompatible QoS' in m)
+    print(line)
+    assert "'/state'" in line and 'RELIABILITY' in line and '<rclpy' not in line
+
+
+def test_one_setpoint_holds_until_replaced(ros_context, executor):
+    """One setpoint message (``ros2 topic pub --once``) and a live sensor: control goes on
+    with it for 2 s, no failsafe (before the fix: the failsafe after 0.5 s)."""
+    probe = Probe(ros_context)
+    probe.destroy_timer(probe.sp_timer)   # no periodic setpoint
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
+    for n in (probe, ctrl):
+        executor.add_node(n)
+    assert wait_for(lambda: probe.sp_pub.get_subscription_count() >= 1, 10.0, executor)
+    m = DepthSetpoint()
+    m.depth = 7.0
+    probe.sp_pub.publish(m)
+    assert wait_for(lambda: ctrl.autopilot.has_setpoint and ctrl.autopilot.has_state
+                    and ctrl.status is not None and not ctrl.status.failsafe, 5.0, executor)
+    steps0 = ctrl.steps
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 2.0:
+        executor.spin_once(timeout_sec=0.01)
+        assert ctrl.status is None or not ctrl.status.failsafe, ctrl.status.failsafe
+    assert ctrl.status.depth_setpoint == 7.0 and ctrl.steps > steps0 + 50
