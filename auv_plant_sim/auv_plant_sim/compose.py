@@ -124,8 +124,10 @@ class Composition:
         output = opts.output or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
         overrides = ([Parameter('use_sim_time', Parameter.Type.BOOL, True)]
                      if opts.use_sim_time else [])
+        # The recorder's own default: header stamps with --use-sim-time, receive time otherwise.
+        stamp = opts.stamp or ('header' if opts.use_sim_time else 'receive')
         return ComposedRecorder(output, topics=opts.topics, storage=opts.storage,
-                                stamp=opts.stamp, flush_period=opts.flush_period,
+                                stamp=stamp, flush_period=opts.flush_period,
                                 discovery_period=opts.discovery_period,
                                 queue_depth=opts.queue_depth, parameter_overrides=overrides,
                                 context=self.context, cli_args=ros_args,
@@ -140,8 +142,7 @@ class Composition:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and not self._stop:
             rec.discover()
-            shown = {t for t, _ in rec.get_topic_names_and_types()} & rec.wanted
-            if shown <= rec.subscribed and rec.matched():
+            if rec.started and rec.matched:
                 return
             self.executor.spin_once(timeout_sec=0.02)
         rec.get_logger().warn(f'not every recorded topic matched within {timeout} s')
