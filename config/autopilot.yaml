@@ -301,6 +301,11 @@
     trigger: timer
     # period of /diagnostics, s
     diagnostics_period: 0.5
+    # hardware_id of the /diagnostics status: what tells vehicles apart (diagnostic_updater warns
+    # while it is unset)
+    diagnostics.hardware_id: none
+    # header.frame_id of delta_s_cmd and controller_state: the body frame (FRD, marine convention)
+    frame_id: base_link_frd
 
 # ---- setpoint generator (auv_depth_control) ----
 /**/setpoint:

@@ -10,6 +10,7 @@
 
 
 
+
 # ---- plant simulator (auv_plant_sim) ----
 /**/plant_sim:
   ros__parameters:
@@ -59,7 +60,8 @@
     initial.depth: 0.0
     # initial pitch, rad
     initial.pitch: 0.0
-    # |delta_s| limit, rad (0 = off)
+    # |delta_s| limit, rad (0 = the ideal actuator of the paper; commands beyond pi/2, the
+    # mechanical range, are refused whatever it is)
     actuator.limit: 0.0
     # delta_s rate limit, rad/s (0 = off)
     actuator.rate_limit: 0.0
@@ -305,6 +307,11 @@
     trigger: timer
     # period of /diagnostics, s
     diagnostics_period: 0.5
+    # hardware_id of the /diagnostics status: what tells vehicles apart (diagnostic_updater warns
+    # while it is unset)
+    diagnostics.hardware_id: none
+    # header.frame_id of delta_s_cmd and controller_state: the body frame (FRD, marine convention)
+    frame_id: base_link_frd
 
 # ---- setpoint generator (auv_depth_control) ----
 /**/setpoint:

@@ -64,6 +64,8 @@ class DepthControllerNode(Node):
         self.lockstep = p['trigger'] == 'state'
         self.event = p['trigger'] == 'event'
         self.status = None
+        self.frame_id = p['frame_id']
+        self.hardware_id = p['diagnostics.hardware_id']
         self.pairing = LockstepPairing()
         self._last_cmd_stamp = None   # ns
         self._last_cmd = None
@@ -229,6 +231,7 @@ class DepthControllerNode(Node):
         self.status = r
         cmd = SternPlaneCommand()
         cmd.header.stamp = stamp
+        cmd.header.frame_id = self.frame_id
         cmd.delta_s = r.delta_s
         self.cmd_pub.publish(cmd)
         self._last_cmd_mono = time.monotonic()
@@ -239,6 +242,7 @@ class DepthControllerNode(Node):
         o, a = r.loop, self.autopilot
         m = ControllerState()
         m.header.stamp = stamp
+        m.header.frame_id = self.frame_id
         m.mode = a.ctrl.mode
         m.depth_setpoint, m.depth = float(r.depth_setpoint), float(r.depth)
         m.depth_error, m.depth_error_rate = o.depth_error, o.depth_error_rate
@@ -253,12 +257,17 @@ class DepthControllerNode(Node):
         m.failsafe_reason = r.failsafe
         m.rejected_state_samples = a.rejected_state
         m.rejected_setpoints = a.rejected_setpoint
+        m.reference_depth, m.reference_depth_rate = o.reference_depth, o.reference_rate
+        m.reference_depth_accel = o.reference_accel
+        m.depth_estimate, m.depth_rate_estimate = o.depth_estimate, o.depth_rate_estimate
+        m.heave_estimate, m.speed = o.heave_estimate, o.speed
         return m
 
     def _publish_diagnostics(self):
         a, r = self.autopilot, self.status
-        st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: depth autopilot',
-                              hardware_id='auv')
+        # As diagnostic_updater names a task: node name (no namespace, no slash), ': ', task.
+        st = DiagnosticStatus(name=f'{self.get_name()}: depth autopilot',
+                              hardware_id=self.hardware_id)
         silent = None if self._last_cmd_mono is None else time.monotonic() - self._last_cmd_mono
         several = '; '.join(filter(None, (self._several(t) for t in self.sources)))
         if several:

@@ -52,3 +52,16 @@ string failsafe_reason
 uint32 rejected_state_samples
 # Number of DepthSetpoint messages rejected as invalid since the node started.
 uint32 rejected_setpoints
+
+# Vehicle-grade loop (NaN when the part is off, e.g. in the paper's configuration):
+# the depth target shaped by the reference model [m, m/s, m/s^2]; positive down.
+float64 reference_depth
+float64 reference_depth_rate
+float64 reference_depth_accel
+# The observer's estimates: depth [m], depth rate [m/s] (positive descending), heave
+# disturbance w [m/s] (positive sinking).
+float64 depth_estimate
+float64 depth_rate_estimate
+float64 heave_estimate
+# Forward speed U the loops used [m/s] (measured, or feedforward.speed as the fallback).
+float64 speed

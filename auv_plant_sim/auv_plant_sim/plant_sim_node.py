@@ -115,7 +115,7 @@ class PlantSimNode(Node):
             self.clock_pub.publish(Clock(clock=stamp))
         msg = DepthPlaneState()
         msg.header.stamp = stamp
-        msg.header.frame_id = 'base_link'
+        msg.header.frame_id = 'base_link_frd'   # marine convention: FRD body
         msg.depth, msg.depth_rate = m.depth, m.depth_rate
         msg.pitch, msg.pitch_rate = m.pitch, m.pitch_rate
         msg.has_speed, msg.speed = True, float(m.speed)

@@ -164,6 +164,11 @@ NODE_PARAMS = CONTROLLER_PARAMS + (
               'of its stamp is in)', choices=('timer', 'event', 'state'), read_only=True),
     ParamSpec('diagnostics_period', 0.5, 'period of /diagnostics, s', 0.01, 60.0,
               read_only=True),
+    ParamSpec('diagnostics.hardware_id', 'none', 'hardware_id of the /diagnostics status: '
+              'what tells vehicles apart (diagnostic_updater warns while it is unset)',
+              read_only=True),
+    ParamSpec('frame_id', 'base_link_frd', 'header.frame_id of delta_s_cmd and '
+              'controller_state: the body frame (FRD, marine convention)', read_only=True),
 )
 
 
