@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The project's main job:  bash scripts/run_paper.sh [paper_experiment options]
 # Sets up (quick when nothing changed), then runs the paper's experiment through the real
-# nodes in separate processes (simulation-time lockstep) and writes the report to out/paper/.
+# nodes (composed in one process; --separate: one process each; simulation-time lockstep) and
+# writes the report to out/paper/.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash scripts/setup.sh

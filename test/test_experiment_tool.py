@@ -72,7 +72,7 @@ def test_paper_runs_are_unchanged(monkeypatch):
     assert sc is PAPER_SCENARIOS['sinusoid']
     assert files == [find_config('paper.yaml'), find_config('sim_lockstep.yaml')]
     assert seen['k'] == {'plant': {'model.preset': 'paper_eq8_9'},
-                         'controller': {'mode': 'pid'}}
+                         'controller': {'mode': 'pid'}, 'composed': True}
 
 
 def test_experiment_runs_an_overlay_and_a_scenario_file_through_the_nodes(tmp_path,
@@ -111,3 +111,20 @@ def test_experiment_runs_an_overlay_and_a_scenario_file_through_the_nodes(tmp_pa
 def test_experiment_refuses_an_unknown_scenario(tmp_path, capsys):
     assert experiment.experiment_main(['--scenarios', 'nope', '--out', str(tmp_path)]) == 2
     assert 'unknown scenarios' in capsys.readouterr().err
+
+
+def test_separate_processes_give_the_paper_run_of_the_composed_one(tmp_path, domain_id):
+    """paper_experiment --separate (one process per node, as ros2 run starts them) and the
+    default composed run: the same golden metrics, to the digit."""
+    exe = os.path.join(get_package_prefix('auv_plant_sim'), 'lib', 'auv_plant_sim',
+                       'paper_experiment')
+    got = {}
+    for flag in ([], ['--separate']):
+        out = tmp_path / ('separate' if flag else 'composed')
+        r = subprocess.run([exe, '--out', str(out), '--modes', 'pid', '--scenarios',
+                            'step_pos', '--no-robustness', '--domain-base', str(domain_id)]
+                           + flag, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+        (row,) = json.loads((out / 'metrics.json').read_text())
+        got[bool(flag)] = {k: v for k, v in row.items() if k != 'bag'}
+    assert got[True] == got[False]

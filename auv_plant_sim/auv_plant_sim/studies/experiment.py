@@ -76,18 +76,22 @@ def paper_params_files():
     return [find_config('paper.yaml'), find_config('sim_lockstep.yaml')]
 
 
-def run_one(preset, mode, scenario, out, domain_id, storage='mcap', timeout=300.0):
+def run_one(preset, mode, scenario, out, domain_id, storage='mcap', timeout=300.0,
+            composed=True):
     """Run one paper scenario with the paper's files; returns (bag path, wall seconds)."""
     return run_case(f'{preset}__{mode}__{scenario}', PAPER_SCENARIOS[scenario],
                     paper_params_files(), out, domain_id, storage, timeout,
-                    plant={'model.preset': preset}, controller={'mode': mode})
+                    plant={'model.preset': preset}, controller={'mode': mode},
+                    composed=composed)
 
 
 def run_case(name, scenario, params_files, out, domain_id, storage='mcap', timeout=300.0,
-             plant=None, controller=None, ready_timeout=30.0):
+             plant=None, controller=None, ready_timeout=30.0, composed=True):
     """Run ``scenario`` (a Scenario) with ``params_files`` (in order), then the run's own file:
     the scenario's plant and setpoint parameters, ``plant`` and ``controller`` overrides.
-    ``ready_timeout``: wall s for the nodes to come up before the plant starts.
+    ``composed``: the four nodes in one ``compose`` process (one executor; the same
+    computation, see test/test_compose.py), else each in its own process as ``ros2 run``
+    starts them. ``ready_timeout``: wall s for the nodes to come up before the plant starts.
     Returns (bag path, wall seconds)."""
     bag = os.path.join(out, 'bags', name)
     logs = os.path.join(out, 'logs')
@@ -109,6 +113,9 @@ def run_case(name, scenario, params_files, out, domain_id, storage='mcap', timeo
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     procs = {}
     t0 = time.monotonic()
+    if composed:
+        return _run_composed(name, bag, logs, args, env, storage, timeout), \
+            time.monotonic() - t0
     try:
         def start(key, cmd):
             log = open(os.path.join(logs, f'{name}.{key}.log'), 'w')
@@ -139,6 +146,26 @@ def run_case(name, scenario, params_files, out, domain_id, storage='mcap', timeo
     return bag, time.monotonic() - t0
 
 
+def _run_composed(name, bag, logs, args, env, storage, timeout):
+    cmd = [executable('auv_plant_sim', 'compose'), '--nodes', 'plant', 'controller',
+           'setpoint', 'recorder', '--record-args', '--output', bag, '--storage', storage,
+           '--use-sim-time'] + args
+    log_path = os.path.join(logs, f'{name}.compose.log')
+    with open(log_path, 'w') as log:
+        proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            _stop(proc, signal.SIGINT, 10.0)
+            raise RuntimeError(f'{name}: the composed run did not finish within {timeout} s, '
+                               f'see {log_path}') from None
+        finally:
+            _stop(proc, signal.SIGTERM, 5.0)
+    if proc.returncode != 0:
+        raise RuntimeError(f'{name}: compose exited with {proc.returncode}, see {log_path}')
+    return bag
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description="Run the paper's experiment through the nodes.")
     p.add_argument('--out', default=os.path.join('out', 'paper'))
@@ -150,6 +177,9 @@ def main(argv=None):
     p.add_argument('--domain-base', type=int, default=60)
     p.add_argument('--no-robustness', action='store_true')
     p.add_argument('--jobs', type=int, default=2, help='runs at a time (default 2)')
+    p.add_argument('--separate', action='store_true',
+                   help='each node in its own process (default: the four nodes composed in '
+                   'one process, the same computation, faster)')
     args = p.parse_args(argv)
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
@@ -161,7 +191,7 @@ def main(argv=None):
     def one(i):
         mode, sc = runs[i]
         bag, wall = run_one(args.preset, mode, sc, out, args.domain_base + i % 40,
-                            args.storage)
+                            args.storage, composed=not args.separate)
         dur = PAPER_SCENARIOS[sc].duration
         print(f'[{i + 1:2d}/{len(runs)}] {args.preset} {mode:10s} {sc:12s} {dur:4.0f} s sim in '
               f'{wall:5.1f} s wall', flush=True)
@@ -281,6 +311,8 @@ def experiment_main(argv=None):
     p.add_argument('--timeout', type=float, default=600.0, help='wall s per run')
     p.add_argument('--ready-timeout', type=float, default=60.0,
                    help='wall s for the nodes to start before the plant (default 60)')
+    p.add_argument('--separate', action='store_true',
+                   help='each node in its own process (default: composed in one process)')
     args = p.parse_args(argv)
     try:
         files = [_resolve(args.base), find_config('sim_lockstep.yaml')] + \
@@ -314,7 +346,7 @@ def experiment_main(argv=None):
         bag, wall = run_case(f'{label}__{m}__{n}', known[n], files, out,
                              args.domain_base + i % 40, args.storage, args.timeout,
                              plant=plant, controller={'mode': m} if args.modes else None,
-                             ready_timeout=args.ready_timeout)
+                             ready_timeout=args.ready_timeout, composed=not args.separate)
         print(f'[{i + 1:2d}/{len(cases)}] {label} {m:10s} {n:12s} {known[n].duration:4.0f} s '
               f'sim in {wall:5.1f} s wall', flush=True)
         return bag, label, m, known[n]
