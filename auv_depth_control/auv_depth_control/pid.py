@@ -84,7 +84,8 @@ class Pid:
     def set_gains(self, gains: PidGains):
         """Change gains without a bump: the integral is re-based so the output is continuous."""
         self.gains = gains
-        self._pending = self.output
+        if self._y_prev is not None:   # before the first update there is nothing to continue
+            self._pending = self.output
 
     def update(self, setpoint, measurement, dt, limits=None):
         """One step. ``limits`` (lo, hi) narrows the output range for this step only (used for
