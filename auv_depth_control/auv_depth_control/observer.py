@@ -113,7 +113,7 @@ class DepthObserver:
             self._q_prev = float(pitch_rate)
             self._u = u
             if depth_rate is not None and c.use_depth_rate:
-                self._fuse((0.0, -u, 1.0), depth_rate, c.depth_rate_noise ** 2)
+                self._fuse((0.0, -u, 1.0), depth_rate, max(c.depth_rate_noise ** 2, _R_MIN))
             return cast(ObserverEstimate, self.estimate())
         # -- predict with the previous input (held over dt) and the previous speed ----------
         z, th, w = self._x
