@@ -18,8 +18,8 @@ def _candidates():
         from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
         try:
             yield os.path.join(get_package_share_directory('auv_depth_control'), 'config')
-        except PackageNotFoundError:
-            pass
+        except (PackageNotFoundError, OSError):
+            pass   # OSError: no AMENT_PREFIX_PATH (nothing sourced): use the source tree
     except ImportError:
         pass
     here = os.path.dirname(os.path.realpath(__file__))
