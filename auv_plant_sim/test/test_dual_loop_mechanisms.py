@@ -9,6 +9,7 @@ flags, delta_s_unlimited), configuration checks (every positivity check names it
 scheduling (given vs None vs floored).
 """
 
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -346,3 +347,206 @@ def test_paper_and_vehicle_path_agree_without_extras():
             assert a == pytest.approx(b, abs=1e-12)
             assert plain.last.pitch_reference_saturated == sched.last.pitch_reference_saturated
             plant.step(a)
+
+
+# --- outer integral (paper path: fuzzy; vehicle path: pid with the observer) ----------------
+
+def test_fuzzy_integral_accumulates_within_its_limit():
+    """Mode fuzzy, integral gain 0.02 rad/(m s), limit 0.004 rad, constant e = 0.1 m (de = 0):
+    pitch_reference_n = -(u_gain F(e_gain e, 0) + min(n g e dt, limit)) after n updates."""
+    cfg = paper_controller_config(mode='fuzzy', **{'fuzzy.integral_gain': 0.02,
+                                                   'fuzzy.integral_limit': 0.004})
+    ctrl = DualLoopController(cfg, DT)
+    f = cfg.u_gain * cfg.fuzzy_engine(cfg.e_gain * 0.1, 0.0)
+    for n in range(200):
+        ctrl.update(10.1, 10.0, 0.0)
+        i = min(n * 0.02 * 0.1 * DT, 0.004)
+        assert ctrl.last.pitch_reference == pytest.approx(-(f + i), rel=1e-9, abs=1e-15)
+    # the other sign, limited at -limit
+    ctrl = DualLoopController(cfg, DT)
+    for n in range(200):
+        ctrl.update(9.9, 10.0, 0.0)
+    assert ctrl._integral == -0.004
+
+
+def test_fuzzy_integral_is_held_while_the_pitch_reference_saturates_in_its_direction():
+    """A 20 m error saturates the pitch reference (limit 0.2) nose down: the integral does not
+    grow, in either direction; an integral that saturates it against a small opposite error
+    unwinds; in the integral band 0.5 m it integrates only while |e| < 0.5."""
+    cfg = paper_controller_config(mode='fuzzy', pitch_limit=0.2, **{
+        'fuzzy.integral_gain': 0.02, 'fuzzy.integral_limit': 0.5})
+    for z_ref in (30.0, -10.0):
+        ctrl = DualLoopController(cfg, DT)
+        for _ in range(100):
+            ctrl.update(z_ref, 10.0, 0.0)
+        assert ctrl.last.pitch_reference_saturated and ctrl._integral == 0.0
+    ctrl = DualLoopController(cfg, DT)
+    ctrl._integral = 0.4          # nose down beyond the limit, error slightly negative
+    ctrl.update(9.95, 10.0, 0.0)
+    assert ctrl.last.pitch_reference == -0.2 and ctrl.last.pitch_reference_saturated
+    assert ctrl._integral == pytest.approx(0.4 - 0.02 * 0.05 * DT, rel=1e-12)
+    ctrl = DualLoopController(cfg, DT)
+    ctrl._integral = -0.4         # and nose up
+    ctrl.update(10.05, 10.0, 0.0)
+    assert ctrl.last.pitch_reference == 0.2
+    assert ctrl._integral == pytest.approx(-0.4 + 0.02 * 0.05 * DT, rel=1e-12)
+    banded = DualLoopController(cfg.with_changes(integral_band=0.5), DT)
+    for _ in range(10):
+        banded.update(10.6, 10.0, 0.0)
+    assert banded._integral == 0.0
+    banded.update(10.4, 10.0, 0.0)
+    assert banded._integral == pytest.approx(0.02 * 0.4 * DT, rel=1e-9)
+
+
+def _observer_pid(**kw):
+    return default_controller_config(mode='pid', **{
+        'reference.enabled': False, 'heave_feedforward': False, 'feedforward.enabled': False,
+        'speed_scheduling': False, **kw})
+
+
+def test_observer_pid_is_kp_e_plus_kd_de_plus_the_outer_integral():
+    """Mode pid with the observer, vehicle level and still at 10 m (the estimate is exact):
+    pitch_reference_n = -(kp e + ki n e dt) inside the integral band, the derivative term kd
+    times z_ref_rate - z_dot_hat (here 0.2 - 0 with a reference rate given and no
+    feed-forward)."""
+    cfg = _observer_pid()
+    g = cfg.outer_pid
+    assert g.ki > 0.0 and cfg.integral_band == 0.5
+    ctrl = DualLoopController(cfg, DT)
+    for n in range(100):
+        ctrl.update(10.3, 10.0, 0.0, pitch_rate=0.0)
+        assert ctrl.last.depth_estimate == pytest.approx(10.0, abs=1e-12)
+        assert ctrl.last.pitch_reference == pytest.approx(-(g.kp * 0.3 + g.ki * n * 0.3 * DT),
+                                                          rel=1e-9)
+    out = DualLoopController(cfg, DT)
+    for n in range(10):
+        out.update(10.7, 10.0, 0.0)
+    assert out._outer_i == 0.0   # outside the band
+    assert out.last.pitch_reference == pytest.approx(-g.kp * 0.7, rel=1e-9)
+    rate = DualLoopController(cfg, DT)
+    rate.update(10.0, 10.0, 0.0, 0.2)
+    assert rate.last.depth_error_rate == pytest.approx(0.2, abs=1e-12)
+    assert rate.last.pitch_reference == pytest.approx(-g.kd * 0.2, rel=1e-9)
+
+
+def test_observer_pid_integral_is_held_at_saturation_and_limited():
+    cfg = _observer_pid(integral_band=0.0)
+    ctrl = DualLoopController(cfg, DT)
+    for _ in range(50):
+        ctrl.update(20.0, 10.0, 0.0)
+    assert ctrl.last.pitch_reference == -cfg.pitch_limit and ctrl._outer_i == 0.0
+    big = DualLoopController(cfg.with_changes(pitch_limit=1.0, outer_pid=replace(
+        cfg.outer_pid, kp=0.01, ki=1.0)), DT)
+    for _ in range(200):
+        big.update(12.0, 10.0, 0.0)
+    assert big._outer_i == pytest.approx(1.0) and big.last.pitch_reference_saturated
+
+
+# --- feed-forward of the vehicle path ---------------------------------------------------------
+
+def test_heave_feedforward_is_the_heave_estimate_over_u():
+    """Level and sinking at 0.05 m/s: the feed-forward is w_hat / U (nose up... as a pitch
+    that cancels the heave: positive), with U the measured speed when scheduled."""
+    for speed, u in ((None, 3.0), (2.0, 2.0)):
+        cfg = _observer_pid(heave_feedforward=True, speed_scheduling=speed is not None)
+        ctrl = DualLoopController(cfg, DT)
+        for k in range(1500):
+            ctrl.update(10.0 + 0.05 * k * DT, 10.0 + 0.05 * k * DT, 0.0, speed=speed)
+        o = ctrl.last
+        assert o.heave_estimate == pytest.approx(0.05, abs=2e-3)
+        assert o.feedforward_pitch == pytest.approx(o.heave_estimate / u, rel=1e-12)
+
+
+def test_feedforward_lead_time_adds_the_reference_acceleration():
+    """With the reference model: theta_ff = -(z_r_dot + T z_r_ddot) / U on every step of a
+    step response (the reference accelerates first, then brakes)."""
+    cfg = default_controller_config(mode='fuzzy', heave_feedforward=False)
+    t_lead = cfg.feedforward_lead_time
+    assert t_lead > 0.0 and cfg.feedforward and cfg.reference.enabled
+    ctrl = DualLoopController(cfg, DT)
+    seen = 0
+    for k in range(500):
+        ctrl.update(15.0, 10.0, 0.0, speed=2.0)
+        o = ctrl.last
+        expect = -(o.reference_rate + t_lead * o.reference_accel) / 2.0
+        assert o.feedforward_pitch == pytest.approx(expect, rel=1e-12, abs=1e-15)
+        seen += o.reference_accel != 0.0
+    assert seen > 10
+    off = DualLoopController(cfg.with_changes(feedforward_lead_time=0.0), DT)
+    for k in range(50):
+        off.update(15.0, 10.0, 0.0, speed=2.0)
+    assert off.last.reference_accel > 0.0
+    assert off.last.feedforward_pitch == pytest.approx(-off.last.reference_rate / 2.0,
+                                                       rel=1e-12)
+
+
+def test_vehicle_path_uses_the_shaped_reference_and_the_estimates():
+    """depth_error = reference_depth - depth_estimate, depth_error_rate = reference_rate -
+    depth_rate_estimate; the reference's rate limit follows the scheduled speed
+    (speed_margin U sin(pitch_limit)) and is max_rate without a speed."""
+    cfg = default_controller_config(mode='fuzzy')
+    c = cfg.reference
+    for speed, vmax in ((1.0, c.speed_margin * math.sin(cfg.pitch_limit)), (None, c.max_rate)):
+        ctrl = DualLoopController(cfg, DT)
+        rates = []
+        for k in range(int(60 / DT)):
+            ctrl.update(60.0, 10.0 + 0.001 * k, 0.0, speed=speed)
+            o = ctrl.last
+            assert o.depth_error == pytest.approx(o.reference_depth - o.depth_estimate,
+                                                  abs=1e-12)
+            assert o.depth_error_rate == pytest.approx(o.reference_rate
+                                                       - o.depth_rate_estimate, abs=1e-12)
+            rates.append(o.reference_rate)
+        assert max(rates) == pytest.approx(min(vmax, c.max_rate), rel=1e-12)
+
+
+def test_reconfigure_keeps_or_renews_observer_and_reference():
+    """An unchanged observer keeps its estimate across reconfigure; a changed one restarts;
+    a new pitch_limit renews the reference (its speed-derived rate limit uses it)."""
+    cfg = default_controller_config(mode='fuzzy')
+    ctrl = DualLoopController(cfg, DT)
+    for _ in range(5):
+        ctrl.update(12.0, 10.0, 0.0, speed=2.0)
+    obs, ref = ctrl._observer, ctrl._reference
+    ctrl.reconfigure(cfg.with_changes(u_gain=2.0))
+    assert ctrl._observer is obs and ctrl._reference is ref
+    ctrl.reconfigure(cfg.with_changes(pitch_limit=0.2))
+    assert ctrl._reference is not ref and ctrl._reference.pitch_limit == 0.2
+    assert ctrl._observer is obs
+    ctrl.reconfigure(cfg.with_changes(observer=replace(cfg.observer, depth_noise=0.05)))
+    assert ctrl._observer is not obs and not ctrl._observer.started
+    plain = DualLoopController(paper_controller_config(), DT)
+    assert not plain._vehicle
+    plain.reconfigure(paper_controller_config(speed_scheduling=True))
+    assert plain._vehicle
+
+
+def test_lead_starts_from_the_first_fuzzy_output_after_a_switch():
+    """Switching to fuzzy_lead at a constant error: the lead starts in steady state at the
+    fuzzy output (lead_output = K f, not the lead's transient from 0), and the fuzzy
+    integral is cleared by the mode change."""
+    cfg = paper_controller_config(mode='pid', **{'fuzzy.integral_gain': 0.02})
+    ctrl = DualLoopController(cfg, DT)
+    ctrl._integral = 0.05
+    for _ in range(20):
+        ctrl.update(10.2, 10.0, 0.0)
+    ctrl.set_mode('fuzzy_lead')
+    assert ctrl._integral == 0.0
+    ctrl.update(10.2, 10.0, 0.0)
+    o = ctrl.last
+    assert o.lead_output == pytest.approx(cfg.lead.gain * o.fuzzy_output, rel=1e-12)
+    ctrl.update(10.2, 10.0, 0.0)
+    assert ctrl.last.lead_output == pytest.approx(cfg.lead.gain * o.fuzzy_output, rel=1e-9)
+
+
+def test_change_of_error_filter():
+    """de_filter T: the change of error is low-passed with alpha = dt / (T + dt): a 1 cm depth
+    jump gives de = -alpha 0.01 / dt, then decays by (1 - alpha) per step."""
+    cfg = paper_controller_config(mode='fuzzy', **{'fuzzy.de_filter': 9 * DT})
+    ctrl = DualLoopController(cfg, DT)
+    ctrl.update(10.0, 10.0, 0.0)
+    assert ctrl.last.depth_error_rate == 0.0
+    ctrl.update(10.0, 10.01, 0.0)
+    assert ctrl.last.depth_error_rate == pytest.approx(-0.1 * 0.01 / DT, rel=1e-9)
+    ctrl.update(10.0, 10.01, 0.0)
+    assert ctrl.last.depth_error_rate == pytest.approx(-0.9 * 0.1 * 0.01 / DT, rel=1e-9)
