@@ -172,3 +172,19 @@ def test_edges_of_the_valid_configuration_are_accepted():
     ReferenceConfig(speed_margin=1.0)
     ReferenceConfig(speed_margin=0.0)
     ReferenceConfig(bandwidth=1e-9, max_rate=1e-9, max_accel=1e-9)
+
+
+@pytest.mark.parametrize('sign', [1.0, -1.0])
+def test_cruise_at_the_rate_limit_ignores_a_slowing_target_rate(sign):
+    """Cruising at v_max toward a far target: the demand is v_max whatever the target's own
+    rate, so a target rate that slows (its change is an acceleration feed-forward toward
+    zero) leaves the rate at exactly v_max, not one step below it."""
+    m = ReferenceModel(ReferenceConfig(enabled=True, bandwidth=0.5, max_rate=0.4,
+                                       max_accel=0.2))
+    m.reset(0.0, rate=sign * 0.4)
+    for k in range(50):
+        s = m.step(sign * 1000.0, DT, sign * 0.1)
+        assert s.rate == sign * 0.4
+    for k in range(50):
+        s = m.step(sign * 1000.0, DT, sign * (0.1 - 0.001 * (k + 1)))
+        assert s.rate == sign * 0.4 and s.accel == 0.0

@@ -550,3 +550,67 @@ def test_change_of_error_filter():
     assert ctrl.last.depth_error_rate == pytest.approx(-0.1 * 0.01 / DT, rel=1e-9)
     ctrl.update(10.0, 10.01, 0.0)
     assert ctrl.last.depth_error_rate == pytest.approx(-0.9 * 0.1 * 0.01 / DT, rel=1e-9)
+
+
+def test_state_before_the_first_update_is_zero():
+    """Before any update (what a node publishes first) every command and signal is 0, no
+    flag is set and the vehicle-grade signals are NaN (not in use yet)."""
+    o = DualLoopController(default_controller_config(), DT).last
+    assert (o.delta_s, o.delta_s_unlimited, o.pitch_reference, o.pitch_error, o.depth_error,
+            o.depth_error_rate, o.fuzzy_output, o.lead_output, o.feedforward_pitch) == (0.0,) * 9
+    assert not (o.pitch_reference_saturated or o.delta_s_saturated or o.delta_s_rate_limited)
+    assert all(math.isnan(v) for v in (o.reference_depth, o.reference_rate, o.reference_accel,
+                                       o.depth_estimate, o.depth_rate_estimate,
+                                       o.heave_estimate, o.speed))
+
+
+def test_hold_restarts_the_observer_and_the_reference():
+    """After hold() the observer and the reference restart from the next measurement: the
+    depth estimate is the measured depth and the reference starts there, at rest."""
+    cfg = default_controller_config(mode='fuzzy')
+    ctrl = DualLoopController(cfg, DT)
+    for _ in range(100):
+        ctrl.update(15.0, 10.0, 0.0, speed=2.0)
+    ctrl.hold(0.0)
+    ctrl.update(15.0, 20.0, 0.01, speed=2.0)
+    o = ctrl.last
+    assert o.depth_estimate == 20.0
+    assert abs(o.reference_depth - 20.0) <= 0.5 * cfg.reference.max_accel * DT ** 2 + 1e-12
+    assert o.heave_estimate == 0.0
+
+
+def test_lead_bound_below_one_is_enforced():
+    """A bound below 1 is a bound too: K = 0.05, alpha = 0.1 (|K| / alpha = 0.5) is refused
+    under 0.4."""
+    cfg = paper_controller_config(**{'lead.gain': 0.05})
+    with pytest.raises(ConfigError, match='^lead.alpha:'):
+        cfg.with_changes(lead_max_hf_gain=0.4)
+    cfg.with_changes(lead_max_hf_gain=0.6)
+
+
+def test_renewed_reference_starts_at_the_depth_estimate():
+    """A pitch_limit change renews the reference while the observer keeps running: the
+    reference restarts at the filtered depth, not at the raw (here 0.5 m off) measurement."""
+    cfg = default_controller_config(mode='fuzzy')
+    ctrl = DualLoopController(cfg, DT)
+    for _ in range(200):
+        ctrl.update(10.0, 10.0, 0.0, speed=2.0)
+    ctrl.reconfigure(cfg.with_changes(pitch_limit=0.25))
+    ctrl.update(10.0, 10.5, 0.0, speed=2.0)
+    o = ctrl.last
+    assert abs(o.depth_estimate - 10.5) > 0.3
+    assert abs(o.reference_depth - o.depth_estimate) <= 0.5 * cfg.reference.max_accel * DT ** 2
+
+
+def test_vehicle_fuzzy_integral_adds_to_the_fuzzy_output():
+    """Vehicle path, mode fuzzy, level and still at 10 m, target 10.3 m (in the 0.5 m band):
+    pitch_reference_n = -(u_gain F(e_gain e, 0) + n g e dt)."""
+    cfg = default_controller_config(mode='fuzzy', **{
+        'reference.enabled': False, 'heave_feedforward': False, 'feedforward.enabled': False})
+    g = cfg.fuzzy_integral_gain
+    assert g > 0.0 and cfg.observer.enabled
+    f = cfg.u_gain * cfg.fuzzy_engine(cfg.e_gain * 0.3, 0.0)
+    ctrl = DualLoopController(cfg, DT)
+    for n in range(100):
+        ctrl.update(10.3, 10.0, 0.0)
+        assert ctrl.last.pitch_reference == pytest.approx(-(f + n * g * 0.3 * DT), rel=1e-9)
