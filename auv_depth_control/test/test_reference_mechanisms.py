@@ -8,6 +8,7 @@ acceleration (the change of rate over dt, limits included), final value, default
 
 import math
 
+import numpy as np
 import pytest
 
 from auv_depth_control.exceptions import ConfigError
@@ -188,3 +189,41 @@ def test_cruise_at_the_rate_limit_ignores_a_slowing_target_rate(sign):
     for k in range(50):
         s = m.step(sign * 1000.0, DT, sign * (0.1 - 0.001 * (k + 1)))
         assert s.rate == sign * 0.4 and s.accel == 0.0
+
+
+def test_reported_acceleration_is_the_change_of_rate_on_random_inputs():
+    """Jumpy target rates near a small rate limit (the rate limit clips v + a dt): on every
+    step |rate| <= v_max, |accel| <= a_max and accel = (rate - previous rate) / dt."""
+    rng = np.random.default_rng(5)
+    m = ReferenceModel(ReferenceConfig(enabled=True, bandwidth=0.5, max_rate=0.4,
+                                       max_accel=0.2))
+    m.reset(0.0, rate=0.4)
+    prev, clipped = 0.4, 0
+    for k in range(3000):
+        target = 3.0 * math.sin(0.01 * k) + rng.normal(0.0, 0.5)
+        s = m.step(target, DT, rng.uniform(-0.6, 0.6))
+        assert abs(s.rate) <= 0.4 and abs(s.accel) <= 0.2 + 1e-12
+        assert s.accel == pytest.approx((s.rate - prev) / DT, abs=1e-9)
+        clipped += abs(s.rate) == 0.4
+        prev = s.rate
+    assert clipped >= 5
+
+
+def test_speed_margin_above_one_is_refused():
+    with pytest.raises(ConfigError, match='^reference.speed_margin:'):
+        ReferenceConfig(speed_margin=1.001)
+
+
+def test_acceleration_is_recomputed_when_the_rate_limit_clips():
+    """Just below v_max, braking demand 0.35 m/s, then the target's rate steps up (its change
+    is a large acceleration feed-forward): v + a_max dt passes v_max, the rate is clipped at
+    v_max and the reported acceleration is the actual (v_max - v) / dt, not a_max."""
+    m = ReferenceModel(ReferenceConfig(enabled=True, bandwidth=0.5, max_rate=0.4,
+                                       max_accel=0.2))
+    m.reset(0.0, rate=0.4)
+    v = m.step(2.81, DT, -0.35).rate
+    assert v < 0.4
+    s = m.step(2.81, DT, -0.32)
+    assert s.rate == 0.4
+    assert s.accel == pytest.approx((0.4 - v) / DT, rel=1e-9)
+    assert s.accel < 0.1
