@@ -22,7 +22,10 @@ from auv_depth_control.parameters.controller import (
 from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS, run_scenario, SERIES
 
 DT = 0.02
-GOLDEN = os.environ.get('AUV_VEHICLE_GOLDEN', '/work/scratch/vehicle_golden.npz')
+# Series of the paper runs saved before the vehicle-grade work (not in the repository: 12 runs x
+# 13 series); point AUV_VEHICLE_GOLDEN at such a file to compare byte for byte. The repository's
+# own check is test/test_paper_golden.py (the golden metrics).
+GOLDEN = os.environ.get('AUV_VEHICLE_GOLDEN', '')
 
 
 def test_extras_are_off_in_the_paper_configuration():
@@ -34,7 +37,7 @@ def test_extras_are_off_in_the_paper_configuration():
     assert c.feedforward_lead_time == 0.0
 
 
-@pytest.mark.skipif(not os.path.exists(GOLDEN), reason='no golden file saved')
+@pytest.mark.skipif(not GOLDEN or not os.path.exists(GOLDEN), reason='no golden file given')
 def test_paper_configuration_is_bit_identical_to_the_golden_runs():
     """Every mode x paper scenario on table1, every series, byte for byte."""
     ref = np.load(GOLDEN)
