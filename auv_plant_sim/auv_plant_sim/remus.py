@@ -40,8 +40,10 @@ from auv_plant_sim.simulator import (
     _check,
     ActuatorConfig,
     DisturbanceConfig,
+    limit_command,
     Measurement,
     NoiseConfig,
+    sensor_readings,
 )
 
 __all__ = [
@@ -480,18 +482,6 @@ class RemusPlant:
         """Actual stern-plane angle (rad)."""
         return self._delta
 
-    def _limit_command(self, cmd):
-        act = self.actuator
-        if not math.isfinite(cmd):
-            cmd = self._cmd  # hold: never integrate a non-finite command
-        if act.limit > 0.0:
-            cmd = min(max(cmd, -act.limit), act.limit)
-        if act.rate_limit > 0.0:
-            step = act.rate_limit * self.dt
-            cmd = min(max(cmd, self._cmd - step), self._cmd + step)
-        self._cmd = cmd
-        return cmd
-
     @staticmethod
     def _surface(y):
         if y[3] < 0.0:
@@ -509,7 +499,7 @@ class RemusPlant:
     def step(self, delta_cmd):
         """Advance one step of dt with ``delta_cmd`` (rad) held; returns the new time."""
         t0 = self.t
-        cmd = self._limit_command(float(delta_cmd))
+        cmd = self._cmd = limit_command(self.actuator, float(delta_cmd), self._cmd, self.dt)
         d = self.disturbance
         pm = d.pitch_moment if t0 >= d.pitch_moment_start else 0.0
         hr = d.heave_rate if t0 >= d.heave_rate_start else 0.0
@@ -549,23 +539,14 @@ class RemusPlant:
         """Sensor reading at the current time (``RemusMeasurement``)."""
         t = self.t
         u, w, q, z, theta = self._y
-        d, n = self.disturbance, self.noise
-        depth = z + n.depth_bias
-        if t >= d.output_depth_start:
-            depth += d.output_depth
-        if n.depth_std > 0.0:
-            depth += n.depth_std * float(self._rng.standard_normal())
+        d = self.disturbance
         heave = d.heave_rate if t >= d.heave_rate_start else 0.0
         zdot = -u * math.sin(theta) + w * math.cos(theta) + heave
         if z <= 0.0 and zdot < 0.0:
             zdot = 0.0
-        # Pitch and pitch-rate noise after the depth draw, as in DepthPlanePlant.
-        if n.pitch_std > 0.0:
-            theta += n.pitch_std * float(self._rng.standard_normal())
-        if n.pitch_rate_std > 0.0:
-            q += n.pitch_rate_std * float(self._rng.standard_normal())
-        return RemusMeasurement(t=t, depth=depth, depth_rate=zdot, pitch=theta, pitch_rate=q,
-                                speed=u, heave=w)
+        depth, pitch, pitch_rate = sensor_readings(t, z, theta, q, d, self.noise, self._rng)
+        return RemusMeasurement(t=t, depth=depth, depth_rate=zdot, pitch=pitch,
+                                pitch_rate=pitch_rate, speed=u, heave=w)
 
 
 def plant_for(model, dt, actuator=ActuatorConfig(), disturbance=DisturbanceConfig(),

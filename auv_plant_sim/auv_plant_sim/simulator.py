@@ -12,7 +12,8 @@ import numpy as np
 from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.model import discretize_zoh, PlantModel
 
-__all__ = ['ActuatorConfig', 'DisturbanceConfig', 'NoiseConfig', 'Measurement', 'DepthPlanePlant']
+__all__ = ['ActuatorConfig', 'DisturbanceConfig', 'NoiseConfig', 'Measurement', 'DepthPlanePlant',
+           'limit_command', 'sensor_readings']
 
 
 def _check(name, value, low=-math.inf, high=math.inf, low_open=False):
@@ -83,6 +84,36 @@ class Measurement:
     pitch: float       # rad, positive nose up
     pitch_rate: float  # rad/s
     speed: float = math.nan   # m/s, true forward speed U
+
+
+def limit_command(actuator, cmd, prev, dt):
+    """The stern-plane command after the actuator's amplitude and rate limits, from the
+    previous limited command ``prev`` over ``dt``; a non-finite command holds ``prev`` (never
+    integrate it). Shared by every plant (linear and REMUS)."""
+    if not math.isfinite(cmd):
+        cmd = prev
+    if actuator.limit > 0.0:
+        cmd = min(max(cmd, -actuator.limit), actuator.limit)
+    if actuator.rate_limit > 0.0:
+        step = actuator.rate_limit * dt
+        cmd = min(max(cmd, prev - step), prev + step)
+    return cmd
+
+
+def sensor_readings(t, z, theta, q, disturbance, noise, rng):
+    """(depth, pitch, pitch rate) as the sensors read them at ``t`` from the true z, theta,
+    q: depth bias and output disturbance, then white noise drawn from ``rng`` in a fixed order
+    (depth, pitch, pitch rate; a zero std draws nothing). Shared by every plant."""
+    depth = z + noise.depth_bias
+    if t >= disturbance.output_depth_start:
+        depth += disturbance.output_depth
+    if noise.depth_std > 0.0:
+        depth += noise.depth_std * float(rng.standard_normal())
+    if noise.pitch_std > 0.0:
+        theta += noise.pitch_std * float(rng.standard_normal())
+    if noise.pitch_rate_std > 0.0:
+        q += noise.pitch_rate_std * float(rng.standard_normal())
+    return depth, theta, q
 
 
 class DepthPlanePlant:
@@ -159,23 +190,12 @@ class DepthPlanePlant:
             return -self._changed[2]
         return -self._a_z
 
-    def _limit_command(self, cmd):
-        act = self.actuator
-        if not math.isfinite(cmd):
-            cmd = self._cmd  # hold: never integrate a non-finite command
-        if act.limit > 0.0:
-            cmd = min(max(cmd, -act.limit), act.limit)
-        if act.rate_limit > 0.0:
-            step = act.rate_limit * self.dt
-            cmd = min(max(cmd, self._cmd - step), self._cmd + step)
-        self._cmd = cmd
-        return cmd
-
     def step(self, delta_cmd):
         """Advance one step of dt with ``delta_cmd`` (rad) held; returns the new time."""
         t = self.t
         d = self.disturbance
-        u = (self._limit_command(float(delta_cmd)),
+        self._cmd = limit_command(self.actuator, float(delta_cmd), self._cmd, self.dt)
+        u = (self._cmd,
              d.pitch_moment if t >= d.pitch_moment_start else 0.0,
              d.heave_rate if t >= d.heave_rate_start else 0.0)
         if self._n == 3:
@@ -193,18 +213,9 @@ class DepthPlanePlant:
         """Sensor reading at the current time."""
         t = self.t
         q, z, theta = self._x[:3]
-        d, n = self.disturbance, self.noise
-        depth = z + n.depth_bias
-        if t >= d.output_depth_start:
-            depth += d.output_depth
-        if n.depth_std > 0.0:
-            depth += n.depth_std * float(self._rng.standard_normal())
+        d = self.disturbance
         heave = d.heave_rate if t >= d.heave_rate_start else 0.0
         speed = self.speed
-        depth_rate = -speed * theta + heave
-        if n.pitch_std > 0.0:
-            theta += n.pitch_std * float(self._rng.standard_normal())
-        if n.pitch_rate_std > 0.0:
-            q += n.pitch_rate_std * float(self._rng.standard_normal())
-        return Measurement(t=t, depth=depth, depth_rate=depth_rate, pitch=theta,
-                           pitch_rate=q, speed=speed)
+        depth, pitch, pitch_rate = sensor_readings(t, z, theta, q, d, self.noise, self._rng)
+        return Measurement(t=t, depth=depth, depth_rate=-speed * theta + heave, pitch=pitch,
+                           pitch_rate=pitch_rate, speed=speed)
