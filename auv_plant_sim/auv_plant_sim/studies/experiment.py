@@ -228,10 +228,8 @@ def configured(params_files):
 def write_runs_report(runs, out, params_files=(), extra=''):
     """Metrics and figures of runs of any scenarios: ``runs`` = [(bag, label, mode,
     Scenario)]. Writes report.md, metrics.csv, metrics.json and fig_runs.png into ``out``."""
-    import csv
-    import json
 
-    from auv_plant_sim.studies.report import _panel, COLUMNS, metrics_table, read_run
+    from auv_plant_sim.studies.report import _panel, metrics_table, read_run, write_metrics
     from auv_plant_sim.studies.scenarios import scenario_metrics
     os.makedirs(out, exist_ok=True)
     rows, series, notes = [], [], []
@@ -248,13 +246,7 @@ def write_runs_report(runs, out, params_files=(), extra=''):
         rows.append({'preset': label, 'mode': mode, 'scenario': sc.name, 'bag': bag,
                      'samples': int(len(s['t'])), **m})
         series.append((f'{label} {mode} {sc.name}', s))
-    with open(os.path.join(out, 'metrics.json'), 'w') as f:
-        json.dump(rows, f, indent=1, default=float)
-    with open(os.path.join(out, 'metrics.csv'), 'w', newline='') as f:
-        w = csv.DictWriter(f, fieldnames=['preset', 'mode', 'scenario', 'samples']
-                           + [k for k, _ in COLUMNS], extrasaction='ignore')
-        w.writeheader()
-        w.writerows(rows)
+    write_metrics(rows, out)
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt

@@ -20,7 +20,7 @@ import numpy as np
 
 from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS, scenario_metrics
 
-__all__ = ['read_run', 'run_metrics', 'write_report', 'main', 'COLUMNS']
+__all__ = ['read_run', 'run_metrics', 'write_metrics', 'write_report', 'main', 'COLUMNS']
 
 COLUMNS = [('rise_time', 'rise [s]'), ('settling_time', 'settle 2% [s]'),
            ('overshoot_pct', 'overshoot [%]'), ('steady_state_error', 'ss error [m]'),
@@ -250,6 +250,18 @@ def robustness_table(rows):
     return '\n'.join(lines)
 
 
+def write_metrics(rows, out):
+    """metrics.json (every key) and metrics.csv (the report's columns) of ``rows`` in
+    ``out``: what check_golden and the README tables read."""
+    with open(os.path.join(out, 'metrics.json'), 'w') as f:
+        json.dump(rows, f, indent=1, default=float)
+    with open(os.path.join(out, 'metrics.csv'), 'w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=['preset', 'mode', 'scenario', 'samples']
+                           + [k for k, _ in COLUMNS], extrasaction='ignore')
+        w.writeheader()
+        w.writerows(rows)
+
+
 def write_report(bags, out, robustness=False, extra=''):
     os.makedirs(out, exist_ok=True)
     runs, rows = {}, []
@@ -265,16 +277,11 @@ def write_report(bags, out, robustness=False, extra=''):
     figs = []
     for preset in sorted({r['preset'] for r in rows}):
         figs += figures(runs, out, preset)
-    with open(os.path.join(out, 'metrics.json'), 'w') as f:
-        json.dump(rows, f, indent=1, default=float)
-    with open(os.path.join(out, 'metrics.csv'), 'w', newline='') as f:
-        w = csv.DictWriter(f, fieldnames=['preset', 'mode', 'scenario', 'samples']
-                           + [k for k, _ in COLUMNS], extrasaction='ignore')
-        w.writeheader()
-        w.writerows(rows)
+    write_metrics(rows, out)
     md = ['# Paper reproduction report', '',
-          'Each run: plant_sim, depth_controller, setpoint and recorder as separate processes '
-          'in simulation-time lockstep; metrics from the recorded bags. Depth positive down.',
+          'Each run: plant_sim, depth_controller, setpoint and recorder (composed in one '
+          'process, or one process each with --separate: the same computation) in '
+          'simulation-time lockstep; metrics from the recorded bags. Depth positive down.',
           '', '## Metrics', '', metrics_table(rows), '']
     if robustness:
         md += ['## All presets (in-process core simulator)', '',
