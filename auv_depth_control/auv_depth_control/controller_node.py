@@ -167,9 +167,8 @@ class DepthControllerNode(Node):
         if self.autopilot.time_jumps != jumps:
             self.get_logger().warn(f'time went back to {stamp:.3f} s (restarted simulation or '
                                    'clock reset): loops re-initialised, control goes on')
-            if self.lockstep:   # a setpoint of the new time base may already be in
-                sp, self.pairing = self.pairing.setpoint_stamp, LockstepPairing()
-                self.pairing.setpoint_stamp = sp if sp == stamp_ns else None
+            if self.lockstep:
+                self.pairing.restart(stamp_ns)
                 self._last_cmd_stamp = None
         if self.lockstep:
             self._answer(self.pairing.offer_state(stamp_ns), msg.header.stamp)

@@ -36,6 +36,12 @@ class LockstepPairing:
         self.setpoint_stamp = stamp
         return self._ready()
 
+    def restart(self, stamp: int) -> None:
+        """Time went back (a restarted simulation) to ``stamp``: forget the old time base,
+        keeping a setpoint already received for exactly this instant of the new one."""
+        keep = self.setpoint_stamp if self.setpoint_stamp == stamp else None
+        self.pending, self.last_answered, self.setpoint_stamp = None, None, keep
+
     def _ready(self) -> int | None:
         if self.pending is None or self.setpoint_stamp is None:
             return None

@@ -52,3 +52,17 @@ def test_a_sequence_answers_every_stamp_in_order():
             if r is not None:
                 answered.append(r)
     assert answered == [k * 20 * MS for k in range(50)]
+
+
+def test_restart_forgets_the_old_time_base():
+    """After time goes back, an old setpoint stamp no longer releases the new states; one of
+    exactly the new instant is kept."""
+    p = LockstepPairing()
+    p.offer_setpoint(500 * MS)
+    p.offer_state(500 * MS)
+    p.restart(0)
+    assert p.offer_state(0) is None            # the 500 ms setpoint is forgotten
+    assert p.offer_setpoint(0) == 0
+    p.offer_setpoint(20 * MS)
+    p.restart(20 * MS)                         # a setpoint of the new instant is kept
+    assert p.offer_state(20 * MS) == 20 * MS
