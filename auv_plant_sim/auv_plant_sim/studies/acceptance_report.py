@@ -13,7 +13,7 @@ schema defaults; mode pid is the default, fuzzy beside it) and the paper's two c
 (config/paper.yaml, fuzzy_lead and pid; on a linear preset other than table1 with the paper's
 Ziegler-Nichols gains for that plant, config/zn_<preset>.yaml).
 
-- Issue 9, on ``table1`` and ``paper_eq8_9``: the criteria of ``acceptance.evaluate`` (the
+- Issue 9, on ``table1`` and ``paper_eq8_9``: the criteria of issue 9 (the
   same cases, durations and seeds: seed, seed+1, ... per case).
 - Issue 13, on ``remus100`` at 1.0, 1.5, 2.0, 2.5 m/s: +10 m step (overshoot <= 2 %, settling
   in the 2 % band until the end <= 40 s), holding 10 m (true-depth peak-to-peak over the last
@@ -133,7 +133,7 @@ def command(job):
 # -- issue 9 ----------------------------------------------------------------------------------
 
 def _i9_cases(seed):
-    """name -> (case overrides, plant extras) in acceptance.evaluate's order and seeds."""
+    """name -> (case overrides, plant extras) in the issue's order, with their seeds."""
     cases = {
         'step10': _case(0.0, 10.0, 80.0, seed),
         'step1': _case(0.0, 1.0, 60.0, seed + 1),
@@ -173,12 +173,13 @@ def issue9_rows(runs, limit=0.4):
     s = runs['step10']
     add('+10 m step: settling (2 %, to the end), s',
         settling_time(s['t'], s['depth_true'], 0.0, 10.0, 0.2), 20.0)
-    add('+10 m step: overshoot, %', overshoot_pct(s['depth_true'], 0.0, 10.0), 1.0)
+    add('+10 m step: overshoot, %', overshoot_pct(s['t'], s['depth_true'], 0.0, 10.0), 1.0)
     s = runs['step1']
     add('1 m step: settling (3 cm), s', settling_time(s['t'], s['depth_true'], 0.0, 1.0, 0.03),
         15.0)
-    add('1 m step: overshoot, %', overshoot_pct(s['depth_true'], 0.0, 1.0), 2.0)
-    add('0 -> 50 m: overshoot, %', overshoot_pct(runs['step50']['depth_true'], 0.0, 50.0), 1.0)
+    add('1 m step: overshoot, %', overshoot_pct(s['t'], s['depth_true'], 0.0, 1.0), 2.0)
+    s50 = runs['step50']
+    add('0 -> 50 m: overshoot, %', overshoot_pct(s50['t'], s50['depth_true'], 0.0, 50.0), 1.0)
     add('sinusoid: RMS error after 60 s, m', _rms_after(runs['sinusoid'], 60.0), 0.05)
     s = runs['heave']
     m = s['t'] >= 120.0
@@ -200,7 +201,7 @@ def issue9_rows(runs, limit=0.4):
             s = runs[k]
             st = settling_time(s['t'], s['depth_true'], 0.0, 10.0, 0.2)
             vals = {'p2p': peak_to_peak(s['t'], s['depth_true']),
-                    'os': overshoot_pct(s['depth_true'], 0.0, 10.0),
+                    'os': overshoot_pct(s['t'], s['depth_true'], 0.0, 10.0),
                     'settle': math.inf if math.isnan(st) else st,
                     'rms': _rms_after(runs[f'robust_sine:{case}'], 60.0)}
             for key, v in vals.items():
@@ -255,7 +256,7 @@ def issue13_rows(runs, limit=0.4):
         st, ho, hv = runs[f'step10@{u}'], runs[f'hold@{u}'], runs[f'heave@{u}']
         late = hv['t'] >= 120.0
         acts = [actuator_activity(s['t'], s['delta_s'], limit) for s in (st, ho, hv)]
-        vals = (overshoot_pct(st['depth_true'], 0.0, 10.0),
+        vals = (overshoot_pct(st['t'], st['depth_true'], 0.0, 10.0),
                 settling_time(st['t'], st['depth_true'], 0.0, 10.0, 0.2),
                 peak_to_peak(ho['t'], ho['depth_true']),
                 abs(float(np.mean(hv['depth_true'][late] - 10.0))),

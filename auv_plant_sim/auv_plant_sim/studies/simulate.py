@@ -269,7 +269,7 @@ def run_metrics(series, info, window=60.0):
         zf = sp.step_depths[-1] if sp.step_depths else sp.initial_depth
         if abs(zf - z0) > 1e-9:
             k = t >= sp.step_times[-1] if len(sp.step_depths) > 1 else np.ones(len(t), bool)
-            m['overshoot_pct'] = overshoot_pct(z[k], z0, zf)
+            m['overshoot_pct'] = overshoot_pct(t[k], z[k], z0, zf)
             m['settling_time_2pct'] = settling_time(t, z, z0, zf, 0.02 * abs(zf - z0))
         m['final_error'] = float(zf - z[-1])
     if d.heave_rate != 0.0:
