@@ -1,6 +1,7 @@
 """Helpers of the launch-free integration tests (importable: setup.cfg puts test/ on the path)."""
 
 import os
+import subprocess
 import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -30,3 +31,15 @@ def params_args(*files, overrides=()):
     for o in overrides:
         args += ['-p', o]
     return args
+
+
+def stop_processes(procs, timeout=10.0):
+    """SIGTERM every process still running, then wait for each (SIGKILL after ``timeout`` s)."""
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            p.kill()

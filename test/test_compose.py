@@ -15,7 +15,7 @@ import subprocess
 from ament_index_python.packages import get_package_prefix
 import numpy as np
 import pytest
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, wait_for
+from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, stop_processes, wait_for
 from rosbags.rosbag2 import Reader
 from test_lockstep import check_against_core, Probe
 
@@ -54,14 +54,7 @@ def _run(ros_context, domain_id, tmp_path, commands, subscribers):
         assert last.returncode == 0, (tmp_path / f'proc{len(procs) - 1}.log').read_text()
         wait_for(lambda: len(probe.cmd) >= len(probe.state), 2.0, executor)
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_processes(procs)
         executor.remove_node(probe)
         probe.destroy_node()
         executor.shutdown()

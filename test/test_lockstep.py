@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, wait_for
+from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, stop_processes, wait_for
 
 from auv_depth_control.controller_node import DepthControllerNode
 from auv_depth_control.parameters.controller import (
@@ -161,14 +161,7 @@ def test_three_processes_close_the_loop_over_dds(ros_context, executor, domain_i
         assert plant.returncode == 0, (tmp_path / 'plant_sim.log').read_text()
         wait_for(lambda: len(probe.cmd) >= len(probe.state), 2.0, executor)
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_processes(procs)
     executor.remove_node(probe)
     probe.destroy_node()
     for p in procs[:2]:
