@@ -108,12 +108,15 @@ def defaults(specs):
 
 
 
-_KIND_TYPES = {'bool': (bool,), 'int': (int,), 'float': (int, float), 'str': (str,)}
+# The Python types of each ROS parameter type, as rclpy takes them from a file or -p: strict
+# (an integer is not a double: rclpy refuses '1' for a DOUBLE parameter).
+_KIND_TYPES = {'bool': (bool,), 'int': (int,), 'float': (float,), 'str': (str,)}
 
 
 def check_file_value(spec, value):
-    """``check_value`` with the types a parameter file must use: no string for a number, no
-    number for a string, no empty list (rcl cannot type one and silently drops it)."""
+    """``check_value`` with the types a parameter file (or a -p override) must use, as rclpy
+    checks them: no string for a number, no integer for a double, no number for a string, no
+    empty list (rcl cannot type one and silently drops it)."""
     kind = spec.kind
     if kind in ('float_list', 'str_list'):
         if not isinstance(value, list):
@@ -122,11 +125,11 @@ def check_file_value(spec, value):
         if not value:
             raise ConfigError(f'{spec.name}: empty list (rcl drops it, the default would '
                               'stay in force)')
-        want = (str,) if kind == 'str_list' else (int, float)
+        want = (str,) if kind == 'str_list' else (float,)
         bad = next((v for v in value if isinstance(v, bool) or not isinstance(v, want)), None)
         if bad is not None:
             raise ConfigError(f'{spec.name}: entry {bad!r} is not a '
-                              f'{"string" if kind == "str_list" else "number"}')
+                              f'{"string" if kind == "str_list" else "double"}')
     elif isinstance(value, bool) != (kind == 'bool') or not isinstance(value, _KIND_TYPES[kind]):
         raise ConfigError(f'{spec.name}: expected {kind}, got {type(value).__name__} '
                           f'{value!r}')

@@ -44,7 +44,12 @@ from auv_depth_control.autopilot import Autopilot
 from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.parameters.controller import controller_from_params
 from auv_depth_control.parameters.controller import NODE_PARAMS as CONTROLLER_NODE_PARAMS
-from auv_depth_control.parameters.schema import check_value, load_yaml_params
+from auv_depth_control.parameters.schema import (
+    check_file_value,
+    check_params_file,
+    check_value,
+    load_yaml_params,
+)
 from auv_depth_control.parameters.setpoint import NODE_PARAMS as SETPOINT_NODE_PARAMS
 from auv_depth_control.parameters.setpoint import setpoint_from_params
 from auv_depth_control.setpoint import SetpointGenerator
@@ -72,48 +77,11 @@ COLUMNS = ('t', 'depth_setpoint', 'depth_setpoint_rate', 'depth', 'depth_true', 
            'reference_depth', 'reference_rate', 'depth_estimate', 'depth_rate_estimate',
            'heave_estimate', 'speed', 'status', 'state_rejected')
 
-_TYPE_NAMES = {'bool': 'bool', 'int': 'integer', 'float': 'double', 'str': 'string',
-               'float_list': 'double array', 'str_list': 'string array'}
-
-
-def _ros_type_ok(kind, v):
-    """Whether a YAML value has the ROS type of the declared parameter (rclpy is strict: an
-    integer is not a double)."""
-    if kind == 'bool':
-        return isinstance(v, bool)
-    if kind == 'int':
-        return isinstance(v, int) and not isinstance(v, bool)
-    if kind == 'float':
-        return isinstance(v, float)
-    if kind == 'str':
-        return isinstance(v, str)
-    if not isinstance(v, list):
-        return False
-    if kind == 'float_list':
-        return all(isinstance(x, float) for x in v)
-    return all(isinstance(x, str) for x in v)
-
-
 def _checked(spec, value, where):
-    if not _ros_type_ok(spec.kind, value):
-        raise ConfigError(f'{where}: {spec.name}: {value!r} is not a {_TYPE_NAMES[spec.kind]}')
     try:
-        return check_value(spec, value)
+        return check_file_value(spec, value)
     except (ConfigError, TypeError, ValueError) as e:
         raise ConfigError(f'{where}: {e}') from None
-
-
-def _read_yaml(path):
-    try:
-        with open(path) as f:
-            doc = yaml.safe_load(f) or {}
-    except OSError as e:
-        raise ConfigError(f'{path}: cannot read: {e.strerror}') from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f'{path}: not YAML: {" ".join(str(e).split())}') from None
-    if not isinstance(doc, dict):
-        raise ConfigError(f'{path}: not a ROS parameter file (no node blocks)')
-    return doc
 
 
 def _parse_override(text):
@@ -135,17 +103,9 @@ def load_parameters(files, overrides=()):
     """{node: {name: value}} for the three nodes from the parameter files (in order, as rclpy
     overlays them) and ``node:name:=value`` overrides; ConfigError naming the file or the
     option and the parameter."""
-    for path in files:
-        doc = _read_yaml(path)
+    for path in files:   # each file checked as the node checks it at start
         for node, specs in NODES.items():
-            by_name = {s.name: s for s in specs}
-            file_values = load_yaml_params([path], node, specs)
-            for key in ('/**', node, '/' + node, '/**/' + node):
-                block = doc.get(key) or {}
-                params = block.get('ros__parameters') if isinstance(block, dict) else None
-                for name in (params or {}):
-                    if name in by_name:
-                        _checked(by_name[name], file_values[name], f'{path}: {node}')
+            check_params_file(path, node, specs)
     values = {node: load_yaml_params(files, node, specs) for node, specs in NODES.items()}
     for text in overrides:
         node, name, value = _parse_override(text)
