@@ -72,9 +72,9 @@ class Autopilot:
         self.clamped_setpoint = 0
         self.stale_events = 0
         self.time_jumps = 0
-        self._state = None        # (stamp, depth, depth_rate, pitch, pitch_rate)
+        self._state = None        # StateSample of the last accepted state
         self._state_arrival = None
-        self._sp = None           # (depth, depth_rate, clamped)
+        self._sp = None           # SetpointSample in force
         self._sp_arrival = None
         self._frozen_since = None
         self._stale = True
