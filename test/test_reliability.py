@@ -95,6 +95,10 @@ def _env(domain_id):
     return env
 
 
+# Wall-clock bounds on a shared 2-core machine: timing tests, one rerun when the full suite's
+# load stalls the process once (0.34 s seen once in a full run; 24-59 ms alone).
+@pytest.mark.timing
+@pytest.mark.flaky(reruns=1)
 @pytest.mark.parametrize('trigger', ['timer', 'event'])
 def test_flood_of_duplicate_stamps_keeps_the_loop_running(ros_context, executor, domain_id,
                                                           tmp_path, trigger):
@@ -321,6 +325,10 @@ def test_two_sources_on_state_are_an_error_and_refused(ros_context, executor):
                     executor), probe.diag[-1:]
 
 
+# Wall-clock bounds on a shared 2-core machine: timing tests, one rerun when the full suite's
+# load stalls the process once (0.34 s seen once in a full run; 24-59 ms alone).
+@pytest.mark.timing
+@pytest.mark.flaky(reruns=1)
 def test_parameter_storm_keeps_the_loop_running(ros_context, executor, domain_id, tmp_path):
     """1,000 random set_parameters (types, shapes, values), 4 in flight, on a controller in its
     own process: the command stream never stops for more than STORM_MAX_GAP (before the fix:
@@ -364,6 +372,10 @@ def test_parameter_storm_keeps_the_loop_running(ros_context, executor, domain_id
         log.close()
 
 
+# Wall-clock bounds on a shared 2-core machine: timing tests, one rerun when the full suite's
+# load stalls the process once (0.34 s seen once in a full run; 24-59 ms alone).
+@pytest.mark.timing
+@pytest.mark.flaky(reruns=1)
 def test_a_huge_array_is_refused_at_once(ros_context, executor):
     """A 1e6-element array: refused by the schema's length bound (64) before any entry is
     looked at, in the node's callbacks within 20 ms (before the fix: 0.25 s, every entry
