@@ -304,6 +304,8 @@ def overlay(result: TuneResult, supported: set, mode='pid') -> tuple[dict, list[
          'outer_pid.kp': round(result.outer.kp, 5), 'outer_pid.ki': round(result.outer.ki, 5),
          'outer_pid.kd': round(result.outer.kd, 5)}
     if 'inner_pid.schedule.speeds' in supported:
+        # The table acts only with the schedule switched on (it is off in the shipped file).
+        p['inner_pid.schedule.enabled'] = True
         p['inner_pid.schedule.speeds'] = [float(x.speed) for x in pts]
         for k in ('kp', 'ki', 'kd'):
             p[f'inner_pid.schedule.{k}'] = [round(getattr(x.inner, k), 5) for x in pts]

@@ -55,6 +55,10 @@ def test_identify_then_tune_on_table1_writes_an_overlay_with_the_margins(tmp_pat
     p = yaml.safe_load(out.read_text())['depth_controller']['ros__parameters']
     assert p['mode'] == 'pid' and p['feedforward.speed'] == pytest.approx(3.0)
     assert all(np.isfinite([p['inner_pid.kp'], p['inner_pid.ki'], p['outer_pid.kp']]))
+    # The designed table is switched on (the shipped file has the schedule off: a table
+    # without it would leave the controller on the fixed inner gains at every speed).
+    assert p['inner_pid.schedule.enabled'] is True
+    assert p['inner_pid.schedule.speeds'] == [pytest.approx(3.0)]
     assert '| met |' in out.read_text()
 
 
