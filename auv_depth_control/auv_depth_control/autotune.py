@@ -85,6 +85,7 @@ class Targets:
 class PointDesign:
     speed: float
     model: PlantModel
+    linear: 'LinearPoint'
     inner: PidGains
     inner_margins: object      # design.InnerMargins at the point (latency budget, DF)
     corners_stable: bool       # the closed inner loop stable on every uncertainty corner
@@ -132,6 +133,9 @@ class LinearPoint:
     a: np.ndarray
     b: np.ndarray
     depth_row: np.ndarray
+    # The identified cross-flow drag of a heave-pitch fit, (Z_ww, Z_qq, M_ww, M_qq): the rows
+    # w_dot and q_dot gain Z_ww w|w| + Z_qq q|q| (M_.. alike); () for a pitch fit.
+    drag: tuple = ()
 
     @classmethod
     def from_model(cls, speed, model: PlantModel):
@@ -144,7 +148,7 @@ class LinearPoint:
         (all but the kinematic theta_dot = q) x ``dyn``."""
         a = self.a.copy()
         a[:-1] *= dyn
-        return LinearPoint(self.speed, a, self.b * fin, self.depth_row)
+        return LinearPoint(self.speed, a, self.b * fin, self.depth_row, self.drag)
 
     def pitch_only(self) -> 'LinearPoint':
         """The pitch part with the heave frozen (w = 0): the form the schedule is designed on
@@ -245,6 +249,86 @@ def design_outer(points, design_index, act, tg, dt=0.02, max_crossover=math.inf)
     return best[0], best[1]
 
 
+@dataclass(frozen=True)
+class StepCheck:
+    """A 10 m depth step on the identified model (the fitted dynamics with their cross-flow
+    drag, the stated actuator: limit, rate limit, lag, latency; depth noise), the controller
+    of the overlay closing the loop: what the linear margins cannot see (rate saturation on a
+    vehicle whose heave-pitch is open-loop unstable)."""
+
+    overshoot: float       # %, of the true depth over the step
+    hold_p2p: float        # m, true depth peak-to-peak over the last 40 s (limit cycle)
+    max_pitch: float       # rad
+
+    def met(self, overshoot=2.0, p2p=0.03) -> bool:
+        return bool(math.isfinite(self.overshoot) and self.overshoot <= overshoot
+                    and self.hold_p2p <= p2p)
+
+
+def step_check(pt: LinearPoint, values: dict, act: Actuator, dt=0.02, noise=0.02,
+               duration=120.0, step=10.0, seed=7, substeps=4) -> StepCheck:
+    """Run ``values`` (the controller's parameters) on ``pt`` (module docstring of StepCheck):
+    the project's Autopilot, stepped as the node steps it, the plant integrated by RK4."""
+    from auv_depth_control.autopilot import Autopilot
+    from auv_depth_control.parameters.controller import controller_from_params
+    cfg, settings = controller_from_params(dict(values))
+    ap = Autopilot(cfg, settings, dt)
+    a, b, row = pt.a, pt.b, pt.depth_row
+    n = len(b)
+    zw, zq, mw, mq = pt.drag if pt.drag else (0.0, 0.0, 0.0, 0.0)
+
+    def f(x, d):
+        dx = a @ x + b * d
+        if n == 3:
+            ww, qq = x[0] * abs(x[0]), x[1] * abs(x[1])
+            dx[0] += zw * ww + zq * qq
+            dx[1] += mw * ww + mq * qq
+        return dx
+    rng = np.random.default_rng(seed)
+    x = np.zeros(n)
+    z0 = 5.0
+    z, fin, prev = z0, 0.0, 0.0
+    lag = max(0, int(round(act.latency / dt)))
+    queue = [0.0] * lag
+    h = dt / substeps
+    zs, ths = [], []
+    steps = int(round(duration / dt))
+    for k in range(steps + 1):
+        t = k * dt
+        target = z0 + step if t >= 10.0 else z0
+        ap.on_setpoint(target, None, t)
+        ap.on_state(t, z + noise * rng.standard_normal(), float(row @ x), float(x[-1]),
+                    float(x[-2]), t, None, pt.speed)
+        cmd = ap.step(t).delta_s
+        queue.append(cmd)
+        cmd = queue.pop(0)
+        # The fin: rate and amplitude limits on the command, then the first-order lag.
+        cmd = min(max(cmd, prev - act.rate_limit * dt), prev + act.rate_limit * dt)
+        cmd = min(max(cmd, -act.limit), act.limit)
+        prev = cmd
+        for _ in range(substeps):
+            fin = cmd + (fin - cmd) * (math.exp(-h / act.time_constant)
+                                       if act.time_constant > 0.0 else 0.0)
+            k1 = f(x, fin)
+            k2 = f(x + 0.5 * h * k1, fin)
+            k3 = f(x + 0.5 * h * k2, fin)
+            k4 = f(x + h * k3, fin)
+            z += h * float(row @ (x + (k1 + 2 * k2 + 2 * k3 + k4) * h / 12.0))
+            x = x + (k1 + 2 * k2 + 2 * k3 + k4) * h / 6.0
+        if not (np.all(np.isfinite(x)) and abs(z) < 1e4):
+            return StepCheck(math.inf, math.inf, math.inf)
+        zs.append(z)
+        ths.append(x[-1])
+    zs, ths = np.array(zs), np.array(ths)
+    tail = zs[-int(40.0 / dt):]
+    return StepCheck(float(100.0 * max(0.0, zs.max() - (z0 + step)) / step),
+                     float(tail.max() - tail.min()), float(np.max(np.abs(ths))))
+
+
+# The gain factors the nonlinear check tries on a point's linear design, in order.
+GAIN_FACTORS = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
+
+
 def tune_family(family, act: Actuator = Actuator(), tg: Targets = Targets(), dt=0.02,
                 noise=None, pitch_limit_max=0.31, progress=None):
     """Design the scheduled autopilot for ``family`` [(LinearPoint, PlantModel, rel_ci)]:
@@ -275,7 +359,7 @@ def tune_family(family, act: Actuator = Actuator(), tg: Targets = Targets(), dt=
     for (pt, model, g, m, ok), mo in zip(inner, outer_ms):
         k_dc = abs(pt.pitch_plant().response(np.array([1e-9j]))[0])
         hold = k_dc * tg.fin_reserve * act.limit
-        points.append(PointDesign(pt.speed, model, g, m, ok, mo, float(min(hold, 1.2))))
+        points.append(PointDesign(pt.speed, model, pt, g, m, ok, mo, float(min(hold, 1.2))))
     pitch_limit = float(min(pitch_limit_max, min(p.pitch_hold for p in points)))
     # The reference's rate limit is min(max_rate, 0.87 U sin(pitch_limit)) (speed_margin
     # 0.87): every point holds that pitch; max_rate caps it at the fastest point's.
@@ -330,6 +414,47 @@ def overlay(result: TuneResult, supported: set, mode='pid') -> tuple[dict, list[
     return p, notes
 
 
+def refine_nonlinear(result: TuneResult, values: dict, progress=None):
+    """The nonlinear check of every speed point (``step_check`` on the identified model with
+    the overlay ``values`` over the controller's defaults), and where it misses, the point's
+    inner gains raised by the first of ``GAIN_FACTORS`` that meets it (a vehicle whose
+    heave-pitch is open-loop unstable needs a minimum loop gain, and a rate-saturated fin
+    lowers the effective gain: the linear margins do not show it). Returns (values, rows):
+    rows [(speed, factor, StepCheck, inner margins at the chosen gains)]; factor None where
+    no factor meets it (the gains stay as designed)."""
+    from auv_depth_control.parameters.controller import NODE_PARAMS
+    base = {sp.name: sp.default for sp in NODE_PARAMS}
+    values = dict(values)
+    act = result.actuator
+    rows = []
+    if 'inner_pid.schedule.kp' not in values:
+        return values, rows
+    for i, pt in enumerate(result.points):
+        lin = pt.linear
+        chosen, check = None, None
+        for c in GAIN_FACTORS:
+            trial = dict(values)
+            for k in ('kp', 'ki', 'kd'):
+                g = list(trial[f'inner_pid.schedule.{k}'])
+                g[i] = round(c * getattr(pt.inner, k), 5)
+                trial[f'inner_pid.schedule.{k}'] = g
+            if progress:
+                progress(f'nonlinear step check at {pt.speed:g} m/s, inner gains x {c:g}')
+            # Without sensor noise: the check looks for the overshoot and the limit cycle
+            # (deterministic); the noise response is acceptance's (issue-9 targets).
+            check = step_check(lin, {**base, **trial}, act, result.dt, noise=0.0)
+            if check.met():
+                chosen, values = c, trial
+                break
+        g = pt.inner if chosen is None else PidGains(
+            kp=chosen * pt.inner.kp, ki=chosen * pt.inner.ki, kd=chosen * pt.inner.kd,
+            derivative_filter=pt.inner.derivative_filter, name='inner_pid')
+        m = inner_margins(lin.pitch_only().pitch_plant(), g, act.time_constant, result.dt,
+                          act.latency, SCHEDULE_TARGETS['rate_x'])
+        rows.append((pt.speed, chosen, check, m))
+    return values, rows
+
+
 def load_family(path):
     """[(LinearPoint, PlantModel, relative_ci)] and the noise levels of a ``family.yaml``."""
     import yaml
@@ -351,8 +476,14 @@ def load_family(path):
                                name=f'identified@{float(e["speed"]):g}')
             lin = e.get('linear')
             if lin:
+                co = e.get('coefficients') or {}
+                drag = (tuple(float(co[k][0]) for k in ('Z_ww', 'Z_qq', 'M_ww', 'M_qq'))
+                        if len(lin['B']) == 3 and all(k in co for k in
+                                                       ('Z_ww', 'Z_qq', 'M_ww', 'M_qq'))
+                        else ())
                 pt = LinearPoint(float(e['speed']), np.array(lin['A'], float),
-                                 np.array(lin['B'], float), np.array(lin['depth_row'], float))
+                                 np.array(lin['B'], float), np.array(lin['depth_row'], float),
+                                 drag)
             else:
                 pt = LinearPoint.from_model(float(e['speed']), model)
             out.append((pt, model, float(e.get('relative_ci', 0.0))))
@@ -419,11 +550,32 @@ def main(argv=None):
                        time_constant=args.lag, latency=args.latency)
         res = tune_family(family, act, Targets(), 1.0 / args.rate, noise, progress=say)
         values, notes = overlay(res, {s.name for s in CONTROLLER_PARAMS}, args.mode)
+        values, checks = refine_nonlinear(res, values, progress=say)
     except ConfigError as e:
         print(f'tune: {e}', file=sys.stderr)
         return 2
     table = res.table()
     missed = [pt.speed for pt in res.points if not pt.met(res.targets)]
+    if checks:
+        table += ['', '| U m/s | inner gains x | 10 m step overshoot % | hold p2p m | max pitch '
+                  'rad | inner PM deg | GM dB | DM s (at these gains) | step check |',
+                  '|' + '---|' * 9]
+        for u, c, ch, m in checks:
+            table.append(f'| {u:g} | {"-" if c is None else f"{c:g}"} | {ch.overshoot:.2f} | '
+                         f'{ch.hold_p2p:.3f} | {ch.max_pitch:.3f} | {m.phase_margin_deg:.1f} | '
+                         f'{m.gain_margin_db:.1f} | {m.delay_margin_s:.3f} | '
+                         f'{"met" if c is not None else "MISSED"} |')
+        missed_nl = [u for u, c, _, _ in checks if c is None]
+        if missed_nl:
+            print(f'tune: the nonlinear step check MISSED at {missed_nl} m/s', file=sys.stderr)
+        tg = res.targets
+        raised = [u for u, c, _, m in checks if c not in (None, 1.0) and not (
+            m.stable and m.phase_margin_deg >= tg.pm - 0.05 and m.gain_margin_db >= tg.gm - 0.05
+            and m.delay_margin_s >= tg.dm - 1e-3)]
+        if raised:
+            print(f'tune: at {raised} m/s the gains the nonlinear check needs miss the linear '
+                  'margins with the latency budget (second table)', file=sys.stderr)
+        missed = sorted(set(missed) | set(missed_nl) | set(raised))
     head = (f'# Tuned by `tune {os.path.basename(args.family)}`: actuator {act.limit} rad, '
             f'{act.rate_limit} rad/s, lag {act.time_constant} s, latency budget '
             f'{act.latency} s; design speed {res.design_speed:g} m/s\n'

@@ -68,3 +68,36 @@ def test_identify_refuses_a_run_that_is_not_data(tmp_path, capsys):
     assert identify_main([str(bad), '--out', str(tmp_path / 'o')]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'not a simulate CSV' in err[0]
+
+
+def test_tune_holds_the_nonlinear_remus_where_the_linear_design_limit_cycles(tmp_path):
+    """The family identify wrote for the REMUS 100 at 1.5 m/s (test/data): the inner gains of
+    the linear design limit-cycle on the identified heave-pitch once the fin rate-saturates;
+    tune's nonlinear step check raises them until it holds, and the overlay then holds the
+    true nonlinear REMUS (10 m step, 2 cm noise): overshoot <= 2 %, hold p2p <= 3 cm."""
+    from pathlib import Path
+
+    from auv_depth_control.autotune import load_family, step_check, tune_family
+    fam_path = Path(__file__).parent / 'data' / 'remus_family_1.5.yaml'
+    fam, noise = load_family(str(fam_path))
+    res = tune_family(fam, noise=noise)
+    from auv_depth_control.autotune import overlay
+    from auv_depth_control.parameters.controller import CONTROLLER_PARAMS, NODE_PARAMS
+    designed, _ = overlay(res, {s.name for s in CONTROLLER_PARAMS})
+    base = {s.name: s.default for s in NODE_PARAMS}
+    assert not step_check(res.points[0].linear, {**base, **designed}, res.actuator,
+                          noise=0.0).met()
+    out = tmp_path / 'overlay.yaml'
+    tune_main([str(fam_path), '--out', str(out)])
+    p = yaml.safe_load(out.read_text())['depth_controller']['ros__parameters']
+    assert p['inner_pid.schedule.kp'][0] > designed['inner_pid.schedule.kp'][0]
+    ov = ['plant_sim:noise.depth_std:=0.02', 'plant_sim:sim.clock_mode:=sim',
+          'plant_sim:model.preset:=remus100', 'plant_sim:remus.speed:=1.5',
+          'setpoint:initial_depth:=5.0', 'plant_sim:initial.depth:=5.0',
+          'setpoint:step_depths:=[5.0, 15.0]', 'setpoint:step_times:=[0.0, 10.0]']
+    ov += [f'depth_controller:{k}:={v}' for k, v in p.items()]
+    series, _ = simulate(load_parameters([find_config('autopilot.yaml')], ov), duration=130.0)
+    t, z = series['t'], series['depth_true']
+    assert 100.0 * (z.max() - 15.0) / 10.0 <= 2.0
+    hold = z[t > 90.0]
+    assert hold.max() - hold.min() <= 0.03
