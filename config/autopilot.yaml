@@ -8,7 +8,8 @@
 # ---- plant simulator (auv_plant_sim) ----
 /**/plant_sim:
   ros__parameters:
-    # preset | coefficients | matrices
+    # preset | coefficients | matrices | heave_pitch (an identified heave-pitch fit,
+    # model.heave_pitch.*: what identify writes)
     model.source: preset
     # plant preset: paper_eq6, paper_eq8_9, table1, remus100 (remus100: the nonlinear REMUS 100
     # depth plane, parameters remus.*; the others are linear)
@@ -29,6 +30,16 @@
     model.A: [-0.825, 0.0, -0.693, 0.0, 0.0, -3.0, 1.0, 0.0, 0.0]
     # B (3) when model.source = matrices
     model.B: [-0.415, 0.0, 0.0]
+    # forward speed of the fit, m/s
+    model.heave_pitch.speed: 1.5
+    # A (3x3 row major, states [w, q, theta]) when model.source = heave_pitch
+    model.heave_pitch.A: [-0.7786, 0.588, 0.0204, 4.428, -0.4803, -0.7018, 0.0, 1.0, 0.0]
+    # B (3), stern plane
+    model.heave_pitch.B: [-0.2822, -1.587, 0.0]
+    # cross-flow drag [Z_ww, Z_qq, M_ww, M_qq] (per w|w|, q|q|)
+    model.heave_pitch.drag: [-2.134, 0.6649, 5.938, -23.14]
+    # z_dot = a_zw w + a_ztheta theta: [a_zw, a_ztheta]
+    model.heave_pitch.depth_row: [1.0, -1.5]
     # scale factor on M_q (robustness studies)
     model.scale.m_q: 1.0
     # scale factor on M_theta

@@ -35,6 +35,12 @@
     model.A: [-0.825, 0.0, -0.693, 0.0, 0.0, -3.0, 1.0, 0.0, 0.0]
     # B (3) when model.source = matrices
     model.B: [-0.415, 0.0, 0.0]
+    # (model.source heave_pitch only: an identified heave-pitch fit; unused here)
+    model.heave_pitch.speed: 1.5
+    model.heave_pitch.A: [-0.7786, 0.588, 0.0204, 4.428, -0.4803, -0.7018, 0.0, 1.0, 0.0]
+    model.heave_pitch.B: [-0.2822, -1.587, 0.0]
+    model.heave_pitch.drag: [-2.134, 0.6649, 5.938, -23.14]
+    model.heave_pitch.depth_row: [1.0, -1.5]
     # scale factor on M_q (robustness studies)
     model.scale.m_q: 1.0
     # scale factor on M_theta

@@ -161,6 +161,21 @@ def _linear_part(r):
             'B': [float(v) for v in r.b[:, 0]], 'depth_row': [float(v) for v in row]}
 
 
+def _plant_params(r):
+    """The plant_sim parameters of a fit: a heave-pitch fit as itself (``model.source:
+    heave_pitch``, the linear part with the cross-flow drag: the heave of a vehicle with a Munk
+    moment cannot be residualized into the 3-state form without losing its instability), a
+    pitch fit as the structured [q, z, theta] matrices."""
+    if r.structure != 'heave_pitch':
+        return _model_params(r.model)
+    co = {c.name: c.value for c in r.coefficients}
+    return {'model.source': 'heave_pitch', 'model.heave_pitch.speed': float(r.speed),
+            'model.heave_pitch.A': [float(v) for v in np.asarray(r.a).reshape(-1)],
+            'model.heave_pitch.B': [float(v) for v in np.asarray(r.b)[:, 0]],
+            'model.heave_pitch.drag': [float(co[k]) for k in ('Z_ww', 'Z_qq', 'M_ww', 'M_qq')],
+            'model.heave_pitch.depth_row': [float(r.z_fit['a_zw']), float(r.z_fit['a_z'])]}
+
+
 def _model_params(model):
     a, b = model.matrices()
     return {'model.source': 'matrices',
@@ -194,7 +209,7 @@ def write_family(out, results):
         name = f'plant_{r.speed:.2f}.yaml'
         with open(os.path.join(out, name), 'w') as f:
             f.write(f'# The depth plane identified at {r.speed:.3f} m/s from {path}\n')
-            yaml.safe_dump({'plant_sim': {'ros__parameters': _model_params(r.model)}}, f,
+            yaml.safe_dump({'plant_sim': {'ros__parameters': _plant_params(r)}}, f,
                            sort_keys=False)
         md.append(f'## {r.speed:.3f} m/s ({r.structure}; {os.path.basename(path)}; {how})')
         md.append('')

@@ -13,7 +13,7 @@ from auv_depth_control.model import (
     PRESETS,
 )
 from auv_depth_control.parameters.schema import INF, ParamSpec
-from auv_plant_sim.remus import RemusModel
+from auv_plant_sim.remus import HeavePitchModel, NONLINEAR_MODELS, RemusModel
 from auv_plant_sim.simulator import (
     ActuatorConfig,
     DisturbanceConfig,
@@ -27,8 +27,9 @@ __all__ = ['PLANT_PARAMS', 'PLANT_PRESETS', 'plant_from_params']
 PLANT_PRESETS = tuple(sorted(PRESETS)) + ('remus100',)
 
 PLANT_PARAMS = (
-    ParamSpec('model.source', 'preset', 'preset | coefficients | matrices',
-              choices=('preset', 'coefficients', 'matrices'), read_only=True),
+    ParamSpec('model.source', 'preset', 'preset | coefficients | matrices | heave_pitch '
+              '(an identified heave-pitch fit, model.heave_pitch.*: what identify writes)',
+              choices=('preset', 'coefficients', 'matrices', 'heave_pitch'), read_only=True),
     ParamSpec('model.preset', 'table1', 'plant preset: ' + ', '.join(PLANT_PRESETS)
               + ' (remus100: the nonlinear REMUS 100 depth plane, parameters remus.*; the '
               'others are linear)', choices=PLANT_PRESETS, read_only=True),
@@ -45,6 +46,20 @@ PLANT_PARAMS = (
               read_only=True),
     ParamSpec('model.B', [-0.415, 0.0, 0.0], 'B (3) when model.source = matrices',
               read_only=True),
+    # An identified heave-pitch fit (identify's plant_<U>.yaml): the REMUS 100 at 1.5 m/s as
+    # identified from a multisine run, as the example values.
+    ParamSpec('model.heave_pitch.speed', 1.5, 'forward speed of the fit, m/s', 1e-6, INF,
+              read_only=True),
+    ParamSpec('model.heave_pitch.A', [-0.7786, 0.588, 0.0204, 4.428, -0.4803, -0.7018,
+                                      0.0, 1.0, 0.0],
+              'A (3x3 row major, states [w, q, theta]) when model.source = heave_pitch',
+              read_only=True),
+    ParamSpec('model.heave_pitch.B', [-0.2822, -1.587, 0.0], 'B (3), stern plane',
+              read_only=True),
+    ParamSpec('model.heave_pitch.drag', [-2.134, 0.6649, 5.938, -23.14],
+              'cross-flow drag [Z_ww, Z_qq, M_ww, M_qq] (per w|w|, q|q|)', read_only=True),
+    ParamSpec('model.heave_pitch.depth_row', [1.0, -1.5],
+              'z_dot = a_zw w + a_ztheta theta: [a_zw, a_ztheta]', read_only=True),
     ParamSpec('model.scale.m_q', 1.0, 'scale factor on M_q (robustness studies)', 1e-3, 1e3,
               read_only=True),
     ParamSpec('model.scale.m_theta', 1.0, 'scale factor on M_theta', 1e-3, 1e3, read_only=True),
@@ -169,12 +184,21 @@ def plant_from_params(p):
     elif src == 'coefficients':
         model = model_from_coefficients(p['model.Iyy'], p['model.M_qdot'], p['model.M_q'],
                                         p['model.M_theta'], p['model.M_delta_s'], p['model.U'])
+    elif src == 'heave_pitch':
+        try:
+            model = HeavePitchModel(
+                speed=p['model.heave_pitch.speed'], a=tuple(p['model.heave_pitch.A']),
+                b=tuple(p['model.heave_pitch.B']), drag=tuple(p['model.heave_pitch.drag']),
+                depth_row=tuple(p['model.heave_pitch.depth_row']),
+                name=f'identified@{p["model.heave_pitch.speed"]:g}')
+        except ConfigError as e:
+            raise ConfigError(f'model.{e}') from None
     else:
         try:
             model = model_from_matrices(p['model.A'], p['model.B'])
         except ConfigError as e:
             raise ConfigError(f'model.{e}') from None
-    if not isinstance(model, RemusModel):
+    if not isinstance(model, NONLINEAR_MODELS):
         model = model.scaled(p['model.scale.m_q'], p['model.scale.m_theta'],
                              p['model.scale.m_delta_s'], p['model.scale.u'])
     actuator = ActuatorConfig(p['actuator.limit'], p['actuator.rate_limit'],

@@ -50,6 +50,7 @@ from auv_plant_sim.simulator import (
 
 __all__ = [
     'PRESTERO_2001', 'RemusCoefficients', 'RemusModel', 'RemusMeasurement', 'RemusPlant',
+    'HeavePitchModel', 'NONLINEAR_MODELS',
     'Linearization', 'effective_fin_angle', 'derivatives', 'linearize', 'trim',
     'open_loop_steady_state', 'kinetic_energy', 'remus_model', 'plant_for', 'REMUS_PARAMS',
     'pitch_plants',
@@ -186,6 +187,56 @@ class RemusModel:
         return self.coefficients.B + self.buoyancy_offset
 
 
+@dataclass(frozen=True)
+class HeavePitchModel:
+    """An identified depth plane as a nonlinear plant: ``identify``'s heave-pitch fit (states
+    w, q, theta at one speed, the cross-flow drag w|w| and q|q| beside the linear terms),
+    stepped by ``RemusPlant`` like the REMUS 100 (its RK4, actuator, delays, noise, surface):
+    w_dot = A[0] . (w, q, theta) + B[0] delta + Z_ww w|w| + Z_qq q|q|, q_dot alike with M_..
+    plus the pitch-moment disturbance / ``inertia``, theta_dot = q, z_dot = a_zw w + a_ztheta
+    theta + heave current. The speed is held (no surge dynamics)."""
+
+    speed: float
+    a: tuple                      # 9, row major, rows w_dot, q_dot, theta_dot
+    b: tuple                      # 3
+    drag: tuple = (0.0, 0.0, 0.0, 0.0)   # Z_ww, Z_qq, M_ww, M_qq
+    depth_row: tuple = (1.0, None)       # a_zw, a_ztheta (None: -speed)
+    inertia: float = 8.33         # kg m^2, only for the pitch-moment disturbance
+    name: str = 'identified'
+    speed_time_constant: float = 0.0
+
+    def __post_init__(self):
+        if len(self.a) != 9 or len(self.b) != 3 or len(self.drag) != 4 \
+                or len(self.depth_row) != 2:
+            raise ConfigError('heave_pitch: A needs 9 values, B 3, drag 4, depth_row 2')
+        vals = list(self.a) + list(self.b) + list(self.drag) + [
+            v for v in self.depth_row if v is not None]
+        if not all(math.isfinite(v) for v in vals):
+            raise ConfigError('heave_pitch: every coefficient must be finite')
+        _check('heave_pitch.speed', self.speed, 0.0, low_open=True)
+        _check('heave_pitch.inertia', self.inertia, 0.0, low_open=True)
+
+    def speed_command(self, t):
+        return self.speed
+
+    def derivatives(self, u_cmd, y, delta, pitch_moment=0.0, heave_rate=0.0):
+        _, w, q, _, theta = y
+        a, b = self.a, self.b
+        z_ww, z_qq, m_ww, m_qq = self.drag
+        ww, qq = w * abs(w), q * abs(q)
+        w_dot = a[0] * w + a[1] * q + a[2] * theta + b[0] * delta + z_ww * ww + z_qq * qq
+        q_dot = (a[3] * w + a[4] * q + a[5] * theta + b[1] * delta + m_ww * ww + m_qq * qq
+                 + pitch_moment / self.inertia)
+        a_zw, a_zt = self.depth_row
+        a_zt = -self.speed if a_zt is None else a_zt
+        return (0.0, w_dot, q_dot, a_zw * w + a_zt * theta + heave_rate,
+                a[6] * w + a[7] * q + a[8] * theta)
+
+
+# The plants RemusPlant steps (nonlinear, RK4): every other model is a linear PlantModel.
+NONLINEAR_MODELS = (RemusModel, HeavePitchModel)
+
+
 def remus_model(**kwargs):
     """A ``RemusModel`` with Prestero's coefficients; keyword arguments override fields."""
     return RemusModel(**kwargs)
@@ -198,6 +249,8 @@ def derivatives(model, u_cmd, y, delta, pitch_moment=0.0, heave_rate=0.0):
     (N m) and ``heave_rate`` (m/s, a uniform vertical water current, positive down) are the
     disturbances of ``DisturbanceConfig``. Returns a tuple of five floats.
     """
+    if not isinstance(model, RemusModel):
+        return model.derivatives(u_cmd, y, delta, pitch_moment, heave_rate)
     c = model.coefficients
     u, w, q, _, theta = y
     tau = model.speed_time_constant
@@ -440,8 +493,8 @@ class RemusPlant:
     def __init__(self, model: RemusModel, dt: float, actuator=ActuatorConfig(),
                  disturbance=DisturbanceConfig(), noise=NoiseConfig(), x0=(0.0, 0.0, 0.0),
                  max_step=0.01):
-        if not isinstance(model, RemusModel):
-            raise ConfigError('model: RemusPlant needs a RemusModel')
+        if not isinstance(model, NONLINEAR_MODELS):
+            raise ConfigError('model: RemusPlant needs a RemusModel or a HeavePitchModel')
         self.model = model
         self.dt = _check('dt', dt, 0.0, low_open=True)
         self.max_step = _check('max_step', max_step, 0.0, low_open=True)
@@ -600,7 +653,7 @@ class RemusPlant:
 def plant_for(model, dt, actuator=ActuatorConfig(), disturbance=DisturbanceConfig(),
               noise=NoiseConfig(), x0=(0.0, 0.0, 0.0)):
     """``RemusPlant`` for a ``RemusModel``, ``DepthPlanePlant`` for a linear ``PlantModel``."""
-    if isinstance(model, RemusModel):
+    if isinstance(model, NONLINEAR_MODELS):
         return RemusPlant(model, dt, actuator, disturbance, noise, x0)
     from auv_plant_sim.simulator import DepthPlanePlant
     return DepthPlanePlant(model, dt, actuator, disturbance, noise, x0)

@@ -101,3 +101,45 @@ def test_tune_holds_the_nonlinear_remus_where_the_linear_design_limit_cycles(tmp
     assert 100.0 * (z.max() - 15.0) / 10.0 <= 2.0
     hold = z[t > 90.0]
     assert hold.max() - hold.min() <= 0.03
+
+
+def _step10(files, extra=(), seconds=130.0):
+    ov = ['plant_sim:noise.depth_std:=0.02', 'plant_sim:sim.clock_mode:=sim',
+          'setpoint:initial_depth:=5.0', 'plant_sim:initial.depth:=5.0',
+          'setpoint:step_depths:=[5.0, 15.0]', 'setpoint:step_times:=[0.0, 10.0]'] + list(extra)
+    series, _ = simulate(load_parameters([find_config('autopilot.yaml')] + files, ov),
+                         duration=seconds)
+    t, z = series['t'], series['depth_true']
+    hold = z[t > 90.0]
+    return 100.0 * (z.max() - 15.0) / 10.0, hold.max() - hold.min()
+
+
+def test_the_identified_heave_pitch_plant_file_runs_like_the_vehicle():
+    """identify's plant file of a heave-pitch fit (model.source: heave_pitch, with the
+    cross-flow drag) is a plant the loop can be verified on: the shipped controller holds a
+    10 m step on it as on the true REMUS at 1.5 m/s (0.15 % / 1.5 cm there), and the
+    residualized 3-state form, which it replaces, diverged."""
+    from pathlib import Path
+    plant = str(Path(__file__).parent / 'data' / 'remus_plant_1.50.yaml')
+    over, p2p = _step10([plant])
+    assert over <= 2.0 and p2p <= 0.03
+    ident = yaml.safe_load(Path(plant).read_text())['plant_sim']['ros__parameters']
+    true = _step10([], ['plant_sim:model.preset:=remus100', 'plant_sim:remus.speed:=1.5'])
+    assert ident['model.source'] == 'heave_pitch'
+    assert abs(over - true[0]) < 0.5 and abs(p2p - true[1]) < 0.01
+
+
+@pytest.mark.parametrize('name, value, reason', [
+    ('model.heave_pitch.A', '[1.0, 2.0]', 'A needs 9 values'),
+    ('model.heave_pitch.drag', '[0.0, 0.0, .nan, 0.0]', 'must be finite'),
+    ('model.heave_pitch.depth_row', '[1.0]', 'depth_row 2'),
+])
+def test_a_bad_heave_pitch_plant_is_refused_with_one_line(name, value, reason):
+    from auv_depth_control.exceptions import ConfigError
+    from auv_plant_sim.params import plant_from_params
+    with pytest.raises(ConfigError, match=reason) as e:
+        values = load_parameters([find_config('autopilot.yaml')],
+                                 ['plant_sim:model.source:=heave_pitch',
+                                  f'plant_sim:{name}:={value}'])
+        plant_from_params(dict(values['plant_sim']))
+    assert '\n' not in str(e.value) and 'heave_pitch' in str(e.value)

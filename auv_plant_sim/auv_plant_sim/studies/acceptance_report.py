@@ -38,7 +38,7 @@ from auv_depth_control import cli
 from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.model import PRESETS
 from auv_depth_control.parameters.files import find_config
-from auv_depth_control.parameters.schema import check_value
+from auv_depth_control.parameters.schema import check_params_file, check_value
 from auv_depth_control.progress import Progress
 from auv_plant_sim.params import plant_from_params
 from auv_plant_sim.remus import plant_for
@@ -478,7 +478,7 @@ def _run_all(jobs, n_jobs, progress=True, scheduler=None):
             bar.close()
 
 
-def report(seed=1, n_jobs=2, robustness=True, presets=('table1', 'paper_eq8_9'),
+def report(seed=1, n_jobs=2, robustness=True, presets=('table1', 'paper_eq8_9', 'remus100'),
            controllers=tuple(CONTROLLERS), vehicle_overrides=None, progress=True,
            scheduler=None):
     """The markdown report and whether the vehicle default (pid) passes every criterion.
@@ -493,7 +493,7 @@ def report(seed=1, n_jobs=2, robustness=True, presets=('table1', 'paper_eq8_9'),
             robust = robustness and c.startswith('vehicle')
             for name, job in issue9_jobs(c, preset, seed, robust).items():
                 jobs[('9', preset, c, name)] = job
-    for c in controllers:
+    for c in controllers if 'remus100' in presets else ():
         for name, job in issue13_jobs(c, seed).items():
             jobs[('13', 'remus100', c, name)] = job
     runs = _run_all(jobs, n_jobs, progress, scheduler)
@@ -513,7 +513,7 @@ def report(seed=1, n_jobs=2, robustness=True, presets=('table1', 'paper_eq8_9'),
              + 'The commands below run with `ros2 run auv_plant_sim simulate ...` or '
              '`python -m auv_plant_sim.studies.simulate ...` from the repository root.', '']
     ok_default = True
-    for preset in presets:
+    for preset in (x for x in presets if x != 'remus100'):
         res = {c: issue9_rows({k[3]: v for k, v in runs.items()
                                if k[:3] == ('9', preset, c)}) for c in controllers}
         if preset == 'table1':   # the targets of issue 9 are stated on table1
@@ -535,6 +535,8 @@ def report(seed=1, n_jobs=2, robustness=True, presets=('table1', 'paper_eq8_9'),
             f'{seed + 6}, robust sinusoid {seed + 7}. Reproduce, e.g. the vehicle pid '
             '+10 m step:', '',
             '    ' + command(jobs[('9', preset, controllers[0], 'step10')]), '']
+    if 'remus100' not in presets:
+        return '\n'.join(lines), ok_default
     lines += ['## Issue 13: the REMUS 100 (nonlinear) across speeds', '',
               'Per speed: +10 m step (120 s), holding 10 m (180 s, peak-to-peak of the true '
               'depth over the last 60 s), constant 0.1 m/s heave from 60 s (240 s; offset = '
@@ -582,8 +584,14 @@ def main(argv=None):
     p.add_argument('--controllers', nargs='+', choices=list(CONTROLLERS),
                    default=list(CONTROLLERS), metavar='NAME',
                    help=f'subset of: {", ".join(CONTROLLERS)}')
-    p.add_argument('--presets', nargs='+', default=['table1', 'paper_eq8_9'],
-                   choices=sorted(PRESETS), help='linear presets of the issue-9 tables')
+    p.add_argument('--presets', nargs='+', default=['table1', 'paper_eq8_9', 'remus100'],
+                   choices=sorted(PRESETS) + ['remus100'],
+                   help='plants: the linear presets of the issue-9 tables, remus100 the '
+                   'issue-13 REMUS 100 rows (default: all three)')
+    p.add_argument('--params-file', action='append', default=[], type=cli.input_file,
+                   metavar='FILE', help='a parameter file whose depth_controller block is put '
+                   'on the vehicle configuration (e.g. the overlay `tune` wrote; repeat; -p '
+                   'goes after it)')
     cli.add_override_argument(p, 'a depth_controller parameter of the vehicle configuration, '
                               'to evaluate a proposal')
     p.add_argument('--check', action='store_true',
@@ -600,8 +608,13 @@ def main(argv=None):
                 f.write(text + '\n')
         return 1 if args.check and met < total else 0
     try:
-        over = cli.resolve_overrides(args.params, {'depth_controller': NODES['depth_controller']},
-                                     'depth_controller')['depth_controller']
+        over = {}
+        for path in args.params_file:
+            over.update(check_params_file(path, 'depth_controller',
+                                          NODES['depth_controller']))
+        over.update(cli.resolve_overrides(args.params,
+                                          {'depth_controller': NODES['depth_controller']},
+                                          'depth_controller')['depth_controller'])
     except ConfigError as e:
         return cli.error('acceptance', e)
     text, ok = report(args.seed, args.jobs, not args.quick, tuple(args.presets),

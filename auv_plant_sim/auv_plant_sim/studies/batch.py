@@ -22,7 +22,7 @@ from scipy.linalg import expm
 
 from auv_depth_control.lead import LeadCompensator
 from auv_depth_control.setpoint import SetpointGenerator
-from auv_plant_sim.remus import RemusModel
+from auv_plant_sim.remus import NONLINEAR_MODELS
 from auv_plant_sim.simulator import ActuatorConfig, NoiseConfig
 
 __all__ = ['Case', 'FuzzyTable', 'batchable', 'prepare_tables', 'run_batch', 'series']
@@ -41,7 +41,7 @@ class Case:
 def batchable(case, actuator=ActuatorConfig(), noise=NoiseConfig()):
     """Whether ``run_batch`` computes ``case`` exactly as ``run_scenario`` would."""
     c, d = case.config, case.scenario.disturbance
-    return (not isinstance(case.model, RemusModel) and actuator == ActuatorConfig()
+    return (not isinstance(case.model, NONLINEAR_MODELS) and actuator == ActuatorConfig()
             and noise == NoiseConfig() and not c.observer.enabled
             and not c.reference.enabled and not c.speed_scheduling
             and c.fuzzy_integral_gain == 0.0 and c.delta_rate_limit == 0.0

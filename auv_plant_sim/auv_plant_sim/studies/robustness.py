@@ -51,7 +51,7 @@ from auv_depth_control.parameters.setpoint import setpoint_from_params, SETPOINT
 from auv_depth_control.progress import Progress
 from auv_depth_control.setpoint import SetpointGenerator
 from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
-from auv_plant_sim.remus import RemusModel
+from auv_plant_sim.remus import NONLINEAR_MODELS
 from auv_plant_sim.studies.campaign import map_cases, SCHEDULER_ENV
 from auv_plant_sim.studies.metrics import actuator_activity, limit_cycle_metrics
 from auv_plant_sim.studies.scenarios import run_scenario, Scenario, scenario_metrics
@@ -163,7 +163,7 @@ def vectorizable(base, setups, cases=None):
         if _plant_unbatched(dict(base.plant, **case)):
             return False
     for sc, model, act, noise in setups:
-        if isinstance(model, RemusModel) or sc.disturbance.speed_scale != 1.0 \
+        if isinstance(model, NONLINEAR_MODELS) or sc.disturbance.speed_scale != 1.0 \
                 or sc.initial_depth != setups[0][0].initial_depth:
             return False
         # The plant options of issue 17 (delays, quantisation, wave) run the scalar plant.
