@@ -8,7 +8,10 @@ Family "criteria": the issue-13 rows flag a limit cycle and a slow step (synthet
 import shlex
 
 import numpy as np
+import pytest
 
+from auv_depth_control import cli
+from auv_depth_control.exceptions import ConfigError
 from auv_plant_sim.studies import acceptance_report as ar
 from auv_plant_sim.studies import simulate as sim
 
@@ -99,3 +102,20 @@ def test_envelope_rows_flag_each_criterion():
     assert not r['max pitch, deg'][1]   # 0.40 rad = 22.9 deg > 17.8 + 2
     ratio, ok = waves[('remus100', 1.0, 8.0)][:2]
     assert abs(ratio - 0.4 / 0.3) < 1e-3 and not ok
+
+
+def test_an_overlay_file_goes_on_the_vehicle_controllers_before_the_p_overrides(tmp_path):
+    """acceptance --params-file (e.g. the overlay `tune` wrote): its depth_controller block,
+    then -p; a bad file is refused with one line naming it and the parameter."""
+    ov = tmp_path / 'tuned.yaml'
+    ov.write_text('depth_controller:\n  ros__parameters:\n    outer_pid.kp: 0.2\n'
+                  '    inner_pid.schedule.enabled: true\nplant_sim:\n  ros__parameters:\n'
+                  '    noise.depth_std: 0.5\n')
+    got = ar.vehicle_overrides([str(ov)], [cli.override('depth_controller:outer_pid.kp:=0.3')])
+    assert got == {'outer_pid.kp': 0.3, 'inner_pid.schedule.enabled': True}
+    assert ar.vehicle_overrides([str(ov)]) == {'outer_pid.kp': 0.2,
+                                               'inner_pid.schedule.enabled': True}
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('depth_controller:\n  ros__parameters:\n    outer_pid.kp: -1.0\n')
+    with pytest.raises(ConfigError, match='bad.yaml: outer_pid.kp'):
+        ar.vehicle_overrides([str(bad)])

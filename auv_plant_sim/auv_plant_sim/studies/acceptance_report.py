@@ -571,6 +571,18 @@ def report(seed=1, n_jobs=2, robustness=True, presets=('table1', 'paper_eq8_9', 
     return '\n'.join(lines), ok_default
 
 
+def vehicle_overrides(files=(), params=()):
+    """{name: value} put on the vehicle controllers: the depth_controller blocks of
+    ``files`` (checked as the node checks its files: one line naming the file and parameter)
+    in order, then the ``-p`` overrides."""
+    over = {}
+    for path in files:
+        over.update(check_params_file(path, 'depth_controller', NODES['depth_controller']))
+    over.update(cli.resolve_overrides(params, {'depth_controller': NODES['depth_controller']},
+                                      'depth_controller')['depth_controller'])
+    return over
+
+
 def main(argv=None):
     p = cli.ArgumentParser(prog='acceptance', description='Vehicle acceptance report '
                            '(issues 9 and 13) as markdown, from simulate runs.')
@@ -608,13 +620,7 @@ def main(argv=None):
                 f.write(text + '\n')
         return 1 if args.check and met < total else 0
     try:
-        over = {}
-        for path in args.params_file:
-            over.update(check_params_file(path, 'depth_controller',
-                                          NODES['depth_controller']))
-        over.update(cli.resolve_overrides(args.params,
-                                          {'depth_controller': NODES['depth_controller']},
-                                          'depth_controller')['depth_controller'])
+        over = vehicle_overrides(args.params_file, args.params)
     except ConfigError as e:
         return cli.error('acceptance', e)
     text, ok = report(args.seed, args.jobs, not args.quick, tuple(args.presets),
