@@ -24,7 +24,7 @@ sets how fast a new disturbance is picked up.
 
 from dataclasses import dataclass
 import math
-from typing import Any, cast
+from typing import Any, cast, NamedTuple
 
 from auv_depth_control.backend import SCALAR
 from auv_depth_control.exceptions import ConfigError
@@ -66,8 +66,9 @@ class ObserverConfig:
                 raise ConfigError(f'observer.{name}: must be finite and > 0, got {v}')
 
 
-@dataclass(frozen=True)
-class ObserverEstimate:
+class ObserverEstimate(NamedTuple):
+    """The filter's estimate (a named tuple: built every control step, cheaply)."""
+
     depth: float        # m (with the wave model: the depth without the wave motion)
     depth_rate: float   # m/s, -U theta + w
     pitch: float        # rad
@@ -85,11 +86,22 @@ class DepthObserver:
 
     def reset(self) -> None:
         """Forget the state: the next update initializes from its measurements."""
-        # Any: None until the first update, then floats (kept plain for speed).
+        # Any: None until the first update, then floats (kept plain for speed). The three-state
+        # filter keeps x as (z, theta, w) and P as its nine entries row by row (``_pf``); the
+        # wave model keeps lists (``_p``).
         self._x: Any = None
         self._p: Any = None
+        self._pf: Any = None
         self._q_prev = 0.0
         self._u: Any = None
+        c = self.config
+        # Per-step constants, computed once (the same floats as computed each step).
+        self._rz = c.depth_noise ** 2
+        self._rt = max(c.pitch_noise ** 2, _R_MIN)
+        self._rd = max(c.depth_rate_noise ** 2, _R_MIN)
+        self._sq = c.pitch_rate_noise ** 2
+        self._qz = c.depth_process_noise ** 2
+        self._qw = c.heave_process_noise ** 2
 
     @property
     def started(self) -> bool:
@@ -97,6 +109,9 @@ class DepthObserver:
 
     @property
     def covariance(self):
+        if self._pf is not None:
+            f = self._pf
+            return [list(f[0:3]), list(f[3:6]), list(f[6:9])]
         return None if self._p is None else [row[:] for row in self._p]
 
     def estimate(self) -> ObserverEstimate | None:
@@ -121,82 +136,85 @@ class DepthObserver:
                              f'pitch_rate={pitch_rate} speed={speed} depth_rate={depth_rate}')
         if dt <= 0.0:
             raise ValueError(f'observer: dt must be > 0, got {dt}')
+        return self.step(dt, depth, pitch, pitch_rate, speed, depth_rate)
+
+    def step(self, dt, depth, pitch, pitch_rate, speed, depth_rate=None) -> ObserverEstimate:
+        """``update`` without its input checks, for a caller that has checked them (the dual
+        loop checks every input once per step): finite inputs, dt > 0."""
         c = self.config
         if c.wave_enabled:
             return self._update_wave(dt, depth, pitch, pitch_rate, speed, depth_rate)
+        o = self.ops
         u = o.asfloat(speed)
         if self._x is None:
-            self._x = [o.asfloat(depth), o.asfloat(pitch), o.zeros_like(depth)]
-            rz, rt, rw = c.depth_noise ** 2, max(c.pitch_noise ** 2, _R_MIN), \
-                c.heave_initial_std ** 2
-            self._p = [[rz, 0.0, 0.0], [0.0, rt, 0.0], [0.0, 0.0, rw]]
+            self._x = (o.asfloat(depth), o.asfloat(pitch), o.zeros_like(depth))
+            rz, rt, rw = self._rz, self._rt, c.heave_initial_std ** 2
+            self._pf = (rz, 0.0, 0.0, 0.0, rt, 0.0, 0.0, 0.0, rw)
             self._q_prev = o.asfloat(pitch_rate)
             self._u = u
             if depth_rate is not None and c.use_depth_rate:
-                self._fuse((0.0, -u, 1.0), depth_rate, max(c.depth_rate_noise ** 2, _R_MIN))
-            return cast(ObserverEstimate, self.estimate())
+                self._fuse((0.0, -u, 1.0), depth_rate, self._rd)
+            z, th, w = self._x
+            return ObserverEstimate(z, -u * th + w, th, w)
         # -- predict with the previous input (held over dt) and the previous speed ----------
         z, th, w = self._x
         uo, q = self._u, self._q_prev
         h2 = 0.5 * dt * dt
         z = z + dt * (w - uo * th) - uo * h2 * q
         th = th + dt * q
-        x = [z, th, w]
-        # F = [[1, -U dt, dt], [0, 1, 0], [0, 0, 1]]
-        p = self._p
+        # F = [[1, -U dt, dt], [0, 1, 0], [0, 0, 1]]; first row of A = F P, then P' = A F^T.
+        p00, p01, p02, p10, p11, p12, p20, p21, p22 = self._pf
         f01, f02 = -uo * dt, dt
-        # A = F P
-        a0 = [p[0][j] + f01 * p[1][j] + f02 * p[2][j] for j in range(3)]
-        a1, a2 = p[1], p[2]
-        # P' = A F^T
-        p00 = a0[0] + a0[1] * f01 + a0[2] * f02
-        p01 = a0[1]
-        p02 = a0[2]
-        p11 = a1[1]
-        p12 = a1[2]
-        p22 = a2[2]
+        a00 = p00 + f01 * p10 + f02 * p20
+        a01 = p01 + f01 * p11 + f02 * p21
+        a02 = p02 + f01 * p12 + f02 * p22
+        p00 = a00 + a01 * f01 + a02 * f02
+        p01 = a01
+        p02 = a02
         # Process noise: the pitch-rate noise through the input column g = [-U dt^2/2, dt, 0],
         # unmodelled depth motion and the random walk of w.
-        sq = c.pitch_rate_noise ** 2
+        sq = self._sq
         g0, g1 = -uo * h2, dt
-        p00 += sq * g0 * g0 + c.depth_process_noise ** 2 * dt
+        p00 += sq * g0 * g0 + self._qz * dt
         p01 += sq * g0 * g1
         p11 += sq * g1 * g1
-        p22 += c.heave_process_noise ** 2 * dt
-        self._x = x
-        self._p = [[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]]
+        p22 += self._qw * dt
         self._u = u
         self._q_prev = o.asfloat(pitch_rate)
-        # -- measurement updates (scalar, sequential) ---------------------------------------
-        self._fuse_unit(0, depth, c.depth_noise ** 2)
-        self._fuse_unit(1, pitch, max(c.pitch_noise ** 2, _R_MIN))
+        # -- measurement updates (scalar, sequential): depth (h = e0), then pitch (h = e1),
+        # on P' = [[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]]. For h a unit vector
+        # e_i: P h = column i, h.P h = P[i][i], K = P h / (P[i][i] + r).
+        s = p00 + self._rz
+        k0, k1, k2 = p00 / s, p01 / s, p02 / s
+        innov = depth - z
+        z, th, w = z + k0 * innov, th + k1 * innov, w + k2 * innov
+        q00, q01, q02 = p00 - k0 * p00, p01 - k0 * p01, p02 - k0 * p02
+        q10, q11, q12 = p01 - k1 * p00, p11 - k1 * p01, p12 - k1 * p02
+        q20, q21, q22 = p02 - k2 * p00, p12 - k2 * p01, p22 - k2 * p02
+        s = q11 + self._rt
+        k0, k1, k2 = q01 / s, q11 / s, q21 / s
+        innov = pitch - th
+        z, th, w = z + k0 * innov, th + k1 * innov, w + k2 * innov
+        self._x = (z, th, w)
+        self._pf = (q00 - k0 * q01, q01 - k0 * q11, q02 - k0 * q21,
+                    q10 - k1 * q01, q11 - k1 * q11, q12 - k1 * q21,
+                    q20 - k2 * q01, q21 - k2 * q11, q22 - k2 * q21)
         if depth_rate is not None and c.use_depth_rate:
-            self._fuse((0.0, -u, 1.0), depth_rate, max(c.depth_rate_noise ** 2, _R_MIN))
-        return cast(ObserverEstimate, self.estimate())
-
-    def _fuse_unit(self, i, y, r):
-        """``_fuse`` for h = the unit vector i (the state x[i] measured directly): the same
-        numbers (h.x = x[i], P h = column i of P, h.P h = P[i][i]) without the products by 0
-        and 1 (a fifth of a control step)."""
-        p, x = self._p, self._x
-        ph = [p[0][i], p[1][i], p[2][i]]
-        k0, k1, k2 = (v / (ph[i] + r) for v in ph)
-        innov = y - x[i]
-        self._x = [x[0] + k0 * innov, x[1] + k1 * innov, x[2] + k2 * innov]
-        p0, p1, p2 = ph
-        self._p = [[p[0][0] - k0 * p0, p[0][1] - k0 * p1, p[0][2] - k0 * p2],
-                   [p[1][0] - k1 * p0, p[1][1] - k1 * p1, p[1][2] - k1 * p2],
-                   [p[2][0] - k2 * p0, p[2][1] - k2 * p1, p[2][2] - k2 * p2]]
+            self._fuse((0.0, -u, 1.0), depth_rate, self._rd)
+            z, th, w = self._x
+        return ObserverEstimate(z, -u * th + w, th, w)
 
     def _fuse(self, h, y, r):
-        p, x = self._p, self._x
+        """Fuse the measurement y = h.x + v, var(v) = r (three-state filter)."""
+        f, x = self._pf, self._x
+        p = (f[0:3], f[3:6], f[6:9])
         ph = [p[i][0] * h[0] + p[i][1] * h[1] + p[i][2] * h[2] for i in range(3)]
         s = h[0] * ph[0] + h[1] * ph[1] + h[2] * ph[2] + r
         k = [v / s for v in ph]
         innov = y - (h[0] * x[0] + h[1] * x[1] + h[2] * x[2])
-        self._x = [x[i] + k[i] * innov for i in range(3)]
+        self._x = tuple(x[i] + k[i] * innov for i in range(3))
         # P - K (P h)^T, symmetric by construction (K = P h / s).
-        self._p = [[p[i][j] - k[i] * ph[j] for j in range(3)] for i in range(3)]
+        self._pf = tuple(p[i][j] - k[i] * ph[j] for i in range(3) for j in range(3))
 
     # -- the wave model ------------------------------------------------------------------
     def _wave_transition(self, dt):

@@ -124,13 +124,19 @@ class Pid:
         arrays on the ARRAY backend); the structure (integral, derivative action on or off)
         stays that of ``self.gains``. No re-basing: the integral term is the state, so a
         change of ki does not move the output."""
-        o = self.ops
         if not dt > 0.0 or not math.isfinite(dt):
             raise ValueError(f'{self.gains.name}: dt must be finite and > 0, got {dt}')
-        if not o.all_finite(setpoint, measurement):
+        if not self.ops.all_finite(setpoint, measurement):
             raise ValueError(f'{self.gains.name}: non-finite input (setpoint={setpoint}, '
                              f'measurement={measurement})')
-        g = self.gains
+        return self.step(setpoint, measurement, dt, limits, rate, integrate, gains)
+
+    def step(self, setpoint, measurement, dt, limits=None, rate=None, integrate=True,
+             gains=None):
+        """``update`` without its input checks, for a caller that has checked them (the dual
+        loop checks every input once per step): finite setpoint and measurement, dt > 0."""
+        o = self.ops
+        g = self._gains
         if gains is None:
             kp, ki, kd = g.kp, g.ki, g.kd
             track = None

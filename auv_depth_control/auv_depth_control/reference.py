@@ -23,7 +23,7 @@ current rate (the vehicle slowed down) the rate comes down at max_accel.
 
 from dataclasses import dataclass
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 from auv_depth_control.backend import SCALAR
 from auv_depth_control.exceptions import ConfigError
@@ -62,8 +62,9 @@ class ReferenceConfig:
         return self.max_rate
 
 
-@dataclass(frozen=True)
-class ReferenceState:
+class ReferenceState(NamedTuple):
+    """The reference at one step (a named tuple: built every control step, cheaply)."""
+
     depth: float
     rate: float
     accel: float
@@ -78,6 +79,7 @@ class ReferenceModel:
             raise ConfigError(f'pitch_limit: must be in (0, pi/2), got {pitch_limit}')
         self.config = config
         self.pitch_limit = float(pitch_limit)
+        self._sin_limit = math.sin(self.pitch_limit)
         self.ops = ops
         self.reset(None)
 
@@ -109,10 +111,20 @@ class ReferenceModel:
                              f'target_rate={target_rate} dt={dt} speed={speed}')
         if dt <= 0.0:
             raise ValueError(f'reference: dt must be > 0, got {dt}')
+        return self.advance(target, dt, target_rate, speed)
+
+    def advance(self, target, dt, target_rate=0.0, speed=None) -> ReferenceState:
+        """``step`` without its input checks, for a caller that has checked them (the dual
+        loop checks every input once per step): finite inputs, dt > 0."""
+        o = self.ops
         c = self.config
         if self._z is None:
             self._z = o.asfloat(target)
-        vmax = c.rate_limit(speed, self.pitch_limit, o)
+        if c.speed_margin > 0.0 and speed is not None:
+            # ReferenceConfig.rate_limit, with sin(pitch_limit) computed once.
+            vmax = o.minimum(c.max_rate, c.speed_margin * o.abs(speed) * self._sin_limit)
+        else:
+            vmax = c.max_rate
         amax = c.max_accel
         w = c.bandwidth
         # Acceleration of the target from its rate (a smooth profile gives it exactly enough;
