@@ -294,6 +294,20 @@
     min_speed: 0.5
     # the outer loop integrates only while |e| < this, m (0 = always)
     integral_band: 0.5
+    # pitch envelope: look-ahead T, s, of the predicted pitch theta + T q; beyond pitch_limit it
+    # pulls the bound of the pitch reference back (0 = off: the limit acts on the reference only)
+    pitch_guard.time: 1.5
+    # pitch envelope: rad of pitch reference taken back per rad of predicted excess over
+    # pitch_limit
+    pitch_guard.gain: 2.0
+    # with reference.speed_margin and speed_scheduling: the dive rate is planned from
+    # min(pitch_limit, the pitch the fin can hold at U) (the table below) instead of pitch_limit
+    # alone
+    reference.hold_pitch.enabled: true
+    # forward speeds of the holdable-pitch table, m/s, strictly increasing
+    reference.hold_pitch.speeds: [0.5, 0.6, 0.8, 1.0, 1.5]
+    # pitch the fin can hold in a steady dive at each speed, rad (loop_design --holdable)
+    reference.hold_pitch.pitch: [0.1571, 0.2273, 0.4121, 0.6763, 1.5]
     # shape the depth target with the reference model (rate and acceleration limits); off = follow
     # the setpoint as given
     reference.enabled: true

@@ -733,3 +733,47 @@ def main(argv=None):
 
 if __name__ == '__main__':
     sys.exit(main())
+
+
+# -- the pitch the fin can hold (issue 17: the reference plans the dive rate from it) --------
+
+HOLD_SPEEDS = (0.5, 0.6, 0.8, 1.0, 1.5, 2.0, 2.5, 3.0)   # m/s
+HOLD_MAX = 1.5   # rad: "any pitch" (no steady dive below this: the fin can loop the vehicle)
+
+
+def holdable_pitch(speeds=HOLD_SPEEDS, delta_limit=0.4, margin=0.1, model=None):
+    """The pitch (rad, > 0) the REMUS 100 can hold in a steady dive at each speed with the
+    stern plane at ``delta_limit - margin`` (rad; the margin is left for control): the
+    steady state of the nonlinear depth plane (w_dot = q_dot = 0, q = 0) with that fin angle
+    (its post-stall lift included), solved for (w, theta). Where the fin can pitch the vehicle
+    past any steady dive (no root below HOLD_MAX), HOLD_MAX. Uses auv_plant_sim's model
+    (design time only; ImportError without it)."""
+    from scipy.optimize import fsolve
+
+    from auv_plant_sim import remus
+    m = remus.RemusModel() if model is None else model
+    d = remus.effective_fin_angle(delta_limit - margin, m.stall_angle, m.post_stall_slope)
+    flat = replace(m, stall_angle=0.0)   # d is already the effective angle
+    out = []
+    for u in speeds:
+        def res(v, u=u):
+            f = remus._f4(flat, u, (v[0], 0.0, 0.0, v[1]), d)
+            return [f[0], f[1]]
+        best = HOLD_MAX
+        for th0 in (-0.1, -0.3, -0.6, -1.0):
+            sol, _, ok, _ = fsolve(res, [0.0, th0], full_output=True, xtol=1e-12)
+            if ok == 1 and max(abs(r) for r in res(sol)) < 1e-9 and \
+                    -HOLD_MAX < sol[1] < 0.0:
+                best = min(best, -float(sol[1]))
+        out.append(best)
+    return tuple(out)
+
+
+def holdable_lines(delta_limit=0.4, margin=0.1, pitch_limit=None):
+    """The table of ``holdable_pitch`` as text lines (``loop_design --holdable``)."""
+    hp = holdable_pitch(HOLD_SPEEDS, delta_limit, margin)
+    lines = [f'pitch the fin can hold, REMUS 100, stern plane {delta_limit} - {margin} rad:']
+    for u, th in zip(HOLD_SPEEDS, hp):
+        note = '' if pitch_limit is None or th >= pitch_limit else ' (below pitch_limit)'
+        lines.append(f'  U {u:4.2f} m/s: {math.degrees(th):6.2f} deg{note}')
+    return lines

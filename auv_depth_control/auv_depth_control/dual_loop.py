@@ -182,6 +182,9 @@ class DualLoopConfig:
     lead_max_hf_gain: float  # bound on |K| / alpha of the lead (0 = no bound)
     feedforward_lead_time: float  # s, theta_ff = -(z_r_dot + T z_r_ddot) / U (reference)
     inner_schedule: GainSchedule = field(default_factory=GainSchedule)  # over U (scheduling)
+    # Pitch envelope (issue 17): a limit on the actual pitch, not only on the reference.
+    pitch_guard_time: float = 0.0   # s, look-ahead T of the predicted pitch (0 = off)
+    pitch_guard_gain: float = 1.0   # rad of reference per rad of predicted excess
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -189,7 +192,8 @@ class DualLoopConfig:
         for name in ('e_gain', 'de_gain', 'u_gain', 'fuzzy_integral_gain',
                      'fuzzy_integral_limit', 'feedforward_speed', 'pitch_limit', 'delta_limit',
                      'delta_rate_limit', 'bumpless_time', 'de_filter', 'min_speed',
-                     'integral_band', 'lead_max_hf_gain', 'feedforward_lead_time'):
+                     'integral_band', 'lead_max_hf_gain', 'feedforward_lead_time',
+                     'pitch_guard_time', 'pitch_guard_gain'):
             v = float(getattr(self, name))
             if not math.isfinite(v):
                 raise ConfigError(f'{name}: must be finite, got {v}')
@@ -199,7 +203,7 @@ class DualLoopConfig:
         _pos('min_speed', self.min_speed)
         for name in ('fuzzy_integral_gain', 'fuzzy_integral_limit', 'delta_rate_limit',
                      'de_filter', 'integral_band', 'lead_max_hf_gain',
-                     'feedforward_lead_time'):
+                     'feedforward_lead_time', 'pitch_guard_time', 'pitch_guard_gain'):
             _pos(name, getattr(self, name), allow_zero=True)
         if self.lead_max_hf_gain > 0.0:
             hf = abs(self.lead.gain) / self.lead.alpha
@@ -302,6 +306,7 @@ class DualLoopController:
                 c.pitch_limit != self._reference.pitch_limit:
             self._reference = ReferenceModel(c.reference, c.pitch_limit, o)
         self._vehicle = c.observer.enabled or c.reference.enabled or c.speed_scheduling
+        self._inner_sched = c.inner_scheduled
 
     def reset(self) -> None:
         self._inner.reset()
@@ -365,11 +370,11 @@ class DualLoopController:
         if not o.all_finite(z_ref, z, theta, z_ref_rate):
             raise ValueError(f'non-finite input: z_ref={z_ref}, z={z}, theta={theta}, '
                              f'z_ref_rate={z_ref_rate}')
-        if not o.all_finite(*(v for v in (pitch_rate, speed, depth_rate) if v is not None)):
-            for name, v in (('pitch_rate', pitch_rate), ('speed', speed),
-                            ('depth_rate', depth_rate)):
-                if v is not None and not o.all_finite(v):
-                    raise ValueError(f'non-finite input: {name}={v}')
+        # Every input is checked here, once: the parts below step without their own checks.
+        for name, v in (('pitch_rate', pitch_rate), ('speed', speed),
+                        ('depth_rate', depth_rate), ('pitch_override', pitch_override)):
+            if v is not None and not o.all_finite(v):
+                raise ValueError(f'non-finite input: {name}={v}')
         c, dt = self.config, self.dt
         sched = c.speed_scheduling and speed is not None
         if sched:
@@ -382,8 +387,8 @@ class DualLoopController:
         # been refused above, before any state changed: they step in place.
         obs = c.observer.enabled
         if obs:
-            est = self._observer.update(dt, z, theta, 0.0 if pitch_rate is None else pitch_rate,
-                                        u, depth_rate)
+            est = self._observer.step(dt, z, theta, 0.0 if pitch_rate is None else pitch_rate,
+                                      u, depth_rate)
             z, theta = est.depth, est.pitch
             out.depth_estimate, out.depth_rate_estimate = est.depth, est.depth_rate
             out.heave_estimate = est.heave
@@ -391,7 +396,7 @@ class DualLoopController:
             ref = self._reference
             if not ref.started:
                 ref.reset(z)
-            r = ref.step(z_ref, dt, z_ref_rate, u if sched else None)
+            r = ref.advance(z_ref, dt, z_ref_rate, u if sched else None)
             z_ref, z_ref_rate = r.depth, r.rate
             out.reference_depth, out.reference_rate, out.reference_accel = \
                 r.depth, r.rate, r.accel
@@ -422,7 +427,7 @@ class DualLoopController:
         if c.mode == 'pid':
             # The output range that keeps the nominal theta_ref = -scale p + ff within the
             # limit (the bumpless offset is a transient on top: not part of the PID's range).
-            p = self._outer.update(z_ref, z, dt,
+            p = self._outer.step(z_ref, z, dt,
                                    limits=((ff - lim) / scale, (ff + lim) / scale),
                                    rate=de_rate if obs else None, integrate=band_ok)
             out.pitch_reference_saturated = self._outer.saturated
@@ -442,6 +447,16 @@ class DualLoopController:
         # (& | ^ on comparisons: bools on floats, element-wise on arrays, no call)
         sat = (theta_ref > lim) | (theta_ref < -lim)
         theta_ref = o.clip(theta_ref, -lim, lim)
+        if c.pitch_guard_time > 0.0:
+            # Pitch envelope: the pitch predicted T ahead, theta + T q, beyond the limit pulls
+            # the reference's bound back by gain times the excess, so the inner loop brakes
+            # before the actual pitch passes the limit (continuous in the state: bumpless).
+            tp = theta + c.pitch_guard_time * (0.0 if pitch_rate is None else pitch_rate)
+            k = c.pitch_guard_gain
+            g_hi = o.maximum(lim - k * o.maximum(tp - lim, 0.0), -lim)
+            g_lo = o.minimum(-lim + k * o.maximum(-lim - tp, 0.0), lim)
+            sat = sat | (theta_ref > g_hi) | (theta_ref < g_lo)
+            theta_ref = o.clip(theta_ref, g_lo, g_hi)
         out.pitch_reference_saturated = out.pitch_reference_saturated | sat
         if c.mode != 'pid' and c.fuzzy_integral_gain > 0.0:
             # Conditional integration: hold while the pitch reference is saturated by it;
@@ -474,8 +489,8 @@ class DualLoopController:
             ok = blo <= bhi
             alt = o.where(delta_bounds[0] > hi, hi, lo)
             lo, hi = o.where(ok, blo, alt), o.where(ok, bhi, alt)
-        gains = c.inner_schedule.gains_at(u, o) if c.inner_scheduled and sched else None
-        delta = -self._inner.update(theta_ref, theta, dt, limits=(-hi, -lo), gains=gains)
+        gains = c.inner_schedule.gains_at(u, o) if sched and self._inner_sched else None
+        delta = -self._inner.step(theta_ref, theta, dt, (-hi, -lo), None, True, gains)
         if not o.all_finite(delta):
             if o.array:
                 raise FloatingPointError('non-finite command in a batched controller')

@@ -17,8 +17,12 @@ included (the state starts from the vehicle's depth at rest, not from the target
 
 The rate limit follows what the vehicle can do: the steady dive rate at the pitch limit is
 about U sin(pitch_limit); with ``speed_margin`` > 0 and a speed given to ``step``, the rate
-limit is min(max_rate, speed_margin U sin(pitch_limit)). When that limit drops below the
-current rate (the vehicle slowed down) the rate comes down at max_accel.
+limit is min(max_rate, speed_margin U sin(pitch_limit)). With a table of the pitch the fin can
+hold at each speed (``hold_speeds``/``hold_pitch``, from ``design.holdable_pitch``: the steady
+dive of the vehicle model with the stern plane at its limit less a control margin), the pitch
+in that formula is min(pitch_limit, the holdable pitch at U): at a speed where the fin cannot
+hold pitch_limit the reference does not plan a dive rate the vehicle cannot fly. When that
+limit drops below the current rate (the vehicle slowed down) the rate comes down at max_accel.
 """
 
 from dataclasses import dataclass
@@ -40,8 +44,26 @@ class ReferenceConfig:
     max_rate: float = 1.0       # m/s, |reference depth rate| limit
     max_accel: float = 0.1      # m/s^2, |reference acceleration| limit
     speed_margin: float = 0.0   # rate limit <= margin U sin(pitch_limit); 0 = max_rate only
+    # The pitch the fin can hold at each speed (design.holdable_pitch): with a table, the rate
+    # limit uses min(pitch_limit, hold pitch at U) instead of pitch_limit. Empty = none.
+    hold_speeds: tuple = ()     # m/s, strictly increasing
+    hold_pitch: tuple = ()      # rad, one per speed, in (0, pi/2)
 
     def __post_init__(self):
+        hs = tuple(float(v) for v in self.hold_speeds)
+        hp = tuple(float(v) for v in self.hold_pitch)
+        object.__setattr__(self, 'hold_speeds', hs)
+        object.__setattr__(self, 'hold_pitch', hp)
+        if len(hs) != len(hp):
+            raise ConfigError(f'reference.hold_pitch.pitch: {len(hp)} values for {len(hs)} '
+                              f'speeds (one per speed)')
+        if any(not (math.isfinite(v) and v > 0.0) for v in hs) or \
+                any(b <= a for a, b in zip(hs, hs[1:])):
+            raise ConfigError(f'reference.hold_pitch.speeds: must be finite, > 0 and strictly '
+                              f'increasing, got {list(hs)}')
+        if any(not (math.isfinite(v) and 0.0 < v < math.pi / 2) for v in hp):
+            raise ConfigError(f'reference.hold_pitch.pitch: each must be in (0, pi/2) rad, got '
+                              f'{list(hp)}')
         for name in ('bandwidth', 'max_rate', 'max_accel', 'speed_margin'):
             v = getattr(self, name)
             if not math.isfinite(v):
@@ -57,9 +79,30 @@ class ReferenceConfig:
                    ops=SCALAR) -> float:
         """The depth-rate limit (m/s) at forward speed ``speed`` (None: max_rate)."""
         if self.speed_margin > 0.0 and speed is not None:
+            if self.hold_speeds:
+                return ops.minimum(self.max_rate, self.speed_margin * ops.abs(speed) *
+                                   self.sin_pitch_at(ops.abs(speed), pitch_limit, ops))
             return ops.minimum(self.max_rate,
                                self.speed_margin * ops.abs(speed) * math.sin(pitch_limit))
         return self.max_rate
+
+    def sin_pitch_at(self, speed, pitch_limit, ops=SCALAR):
+        """sin of the pitch the dive rate is planned from at ``speed``: min(pitch_limit, the
+        holdable pitch interpolated linearly in the table, clamped at its ends)."""
+        sp, hp = self.hold_speeds, self.hold_pitch
+        if ops.array:
+            import numpy as np
+            return np.sin(np.minimum(np.interp(speed, sp, hp), pitch_limit))
+        if speed <= sp[0]:
+            th = hp[0]
+        elif speed >= sp[-1]:
+            th = hp[-1]
+        else:
+            j = 0
+            while sp[j + 1] < speed:
+                j += 1
+            th = (hp[j + 1] - hp[j]) / (sp[j + 1] - sp[j]) * (speed - sp[j]) + hp[j]
+        return math.sin(min(th, pitch_limit))
 
 
 class ReferenceState(NamedTuple):
@@ -122,7 +165,10 @@ class ReferenceModel:
             self._z = o.asfloat(target)
         if c.speed_margin > 0.0 and speed is not None:
             # ReferenceConfig.rate_limit, with sin(pitch_limit) computed once.
-            vmax = o.minimum(c.max_rate, c.speed_margin * o.abs(speed) * self._sin_limit)
+            sp = o.abs(speed)
+            sn = (c.sin_pitch_at(sp, self.pitch_limit, o) if c.hold_speeds
+                  else self._sin_limit)
+            vmax = o.minimum(c.max_rate, c.speed_margin * sp * sn)
         else:
             vmax = c.max_rate
         amax = c.max_accel

@@ -47,6 +47,14 @@ _SCHEDULE = dict(speeds=[0.8, 1.0, 1.5, 2.0, 2.5, 3.0],
                  kp=[1.806, 1.806, 1.806, 1.0211, 0.6577, 1.806],
                  ki=[1.736, 1.736, 1.736, 0.9815, 0.6322, 1.736],
                  kd=[2.002, 2.002, 2.002, 1.1319, 0.7291, 2.002])
+# Pitch envelope (issue 17): the look-ahead and gain that keep the actual pitch of a 10 m
+# step within pitch_limit + 2 deg on the REMUS 100 at 0.8-2.5 m/s (docs/acceptance_envelope.md).
+_GUARD = dict(time=1.5, gain=2.0)
+# The pitch the REMUS 100's stern plane can hold in a steady dive (design.holdable_pitch with
+# the fin at 0.4 - 0.1 rad, post-stall lift included; 1.5 = any: the fin can loop it). Below
+# ~0.65 m/s it is less than pitch_limit: the reference plans the dive rate from it there.
+_HOLD = dict(speeds=[0.5, 0.6, 0.8, 1.0, 1.5],
+             pitch=[0.1571, 0.2273, 0.4121, 0.6763, 1.5])
 # In force only with ``inner_pid.schedule.enabled`` (and speed_scheduling): a ROS parameter
 # cannot hold an empty list (rcl types an empty array as bytes), so "no schedule" is a flag,
 # not an empty table.
@@ -147,6 +155,20 @@ CONTROLLER_PARAMS = (
               1e-3, 100.0),
     ParamSpec('integral_band', 0.5, 'the outer loop integrates only while |e| < this, m '
               '(0 = always)', 0.0, INF),
+    # Pitch envelope (issue 17, h17d): a limit on the actual pitch (dual_loop.py), and the
+    # dive rate planned from the pitch the fin can hold (reference.py, design.holdable_pitch).
+    ParamSpec('pitch_guard.time', _GUARD['time'], 'pitch envelope: look-ahead T, s, of the '
+              'predicted pitch theta + T q; beyond pitch_limit it pulls the bound of the pitch '
+              'reference back (0 = off: the limit acts on the reference only)', 0.0, 10.0),
+    ParamSpec('pitch_guard.gain', _GUARD['gain'], 'pitch envelope: rad of pitch reference '
+              'taken back per rad of predicted excess over pitch_limit', 0.0, 100.0),
+    ParamSpec('reference.hold_pitch.enabled', True, 'with reference.speed_margin and '
+              'speed_scheduling: the dive rate is planned from min(pitch_limit, the pitch the fin '
+              'can hold at U) (the table below) instead of pitch_limit alone'),
+    ParamSpec('reference.hold_pitch.speeds', _HOLD['speeds'], 'forward speeds of the '
+              'holdable-pitch table, m/s, strictly increasing', 1e-3, 100.0),
+    ParamSpec('reference.hold_pitch.pitch', _HOLD['pitch'], 'pitch the fin can hold in a steady '
+              'dive at each speed, rad (loop_design --holdable)', 1e-3, 1.5),
     ParamSpec('reference.enabled', True, 'shape the depth target with the reference model '
               '(rate and acceleration limits); off = follow the setpoint as given'),
     ParamSpec('reference.bandwidth', 0.55, 'natural frequency of the critically damped '
@@ -331,6 +353,14 @@ def _schedule(p):
                         ki=p['inner_pid.schedule.ki'], kd=p['inner_pid.schedule.kd'])
 
 
+def _reference(p):
+    r = {k: v for k, v in _group(p, 'reference.').items() if not k.startswith('hold_pitch.')}
+    if p['reference.hold_pitch.enabled']:
+        r.update(hold_speeds=p['reference.hold_pitch.speeds'],
+                 hold_pitch=p['reference.hold_pitch.pitch'])
+    return ReferenceConfig(**r)
+
+
 def _group(p, prefix):
     return {k[len(prefix):]: v for k, v in p.items() if k.startswith(prefix)}
 
@@ -340,7 +370,8 @@ _FIELD_PARAM = {'e_gain': 'fuzzy.e_gain', 'de_gain': 'fuzzy.de_gain', 'u_gain': 
                 'fuzzy_integral_limit': 'fuzzy.integral_limit',
                 'feedforward_speed': 'feedforward.speed', 'rules': 'fuzzy.rules',
                 'default_output': 'fuzzy.default_output', 'lead_max_hf_gain': 'lead.max_hf_gain',
-                'feedforward_lead_time': 'feedforward.lead_time'}
+                'feedforward_lead_time': 'feedforward.lead_time',
+                'pitch_guard_time': 'pitch_guard.time', 'pitch_guard_gain': 'pitch_guard.gain'}
 
 
 def controller_from_params(p):
@@ -366,7 +397,8 @@ def controller_from_params(p):
             heave_feedforward=p['heave_feedforward'], speed_scheduling=p['speed_scheduling'],
             min_speed=p['min_speed'], integral_band=p['integral_band'],
             inner_schedule=_schedule(p),
-            reference=ReferenceConfig(**_group(p, 'reference.')),
+            pitch_guard_time=p['pitch_guard.time'], pitch_guard_gain=p['pitch_guard.gain'],
+            reference=_reference(p),
             observer=ObserverConfig(**_group(p, 'observer.')))
     except ConfigError as e:
         name, _, reason = str(e).partition(':')
