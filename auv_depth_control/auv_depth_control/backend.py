@@ -38,8 +38,11 @@ def _sqrt(x):
 
 
 def _clamp(x, lo, hi):
-    # min(max(x, lo), hi): lo wins over hi when they cross (as min/max nest).
-    return min(max(x, lo), hi)
+    # min(max(x, lo), hi) spelled out without the two builtin calls (the same comparisons in
+    # the same order: max keeps its first argument unless the second is greater, min unless
+    # the second is less; so also the same for a NaN and when lo and hi cross).
+    t = lo if lo > x else x
+    return hi if hi < t else t
 
 
 class _Scalar:
