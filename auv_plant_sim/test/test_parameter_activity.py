@@ -19,7 +19,11 @@ from auv_plant_sim.studies import param_activity as pa
 EXPECT = {'active': ('changed',), 'inactive': ('same', 'refused'), 'name': ('same', 'refused'),
           'check': ('same', 'refused')}
 CONDITIONAL = {'bumpless_time', 'min_speed', 'outer_pid.anti_windup', 'outer_pid.tracking_time',
-               'inner_pid.tracking_time', 'reference.max_rate', 'fuzzy.integral_limit'}
+               'inner_pid.tracking_time', 'reference.max_rate', 'fuzzy.integral_limit',
+               # the pitch envelope: only while the predicted pitch passes pitch_limit, and
+               # where the holdable pitch at U is below pitch_limit
+               'pitch_guard.time', 'pitch_guard.gain', 'reference.hold_pitch.enabled',
+               'reference.hold_pitch.speeds', 'reference.hold_pitch.pitch'}
 
 
 @pytest.mark.parametrize('label', ['vehicle pid', 'vehicle fuzzy_lead', 'paper fuzzy_lead'])

@@ -147,6 +147,7 @@ def parameter_activity(p):
                 f'speed_margin U sin(pitch_limit)): max_rate binds above U = {u:.3g} m/s')
     else:
         put(rnames, 'inactive', 'reference.enabled is false')
+    _envelope_activity(p, put, ref, sched)
     # -- observer
     onames = [f'observer.{k}' for k in (
         'depth_noise', 'pitch_noise', 'pitch_rate_noise', 'depth_rate_noise', 'use_depth_rate',
@@ -204,6 +205,34 @@ def _pid_activity(p, loop, put, scheduled=False):
         put(f'{loop}.anti_windup', 'inactive', f'{loop}.ki is 0 (no integral to wind up)')
         put(f'{loop}.tracking_time', 'conditional', f'{loop}.ki is 0: only the decay of a '
             'bumpless offset after a reconfiguration')
+
+
+def _envelope_activity(p, put, ref, sched):
+    """The pitch envelope (pitch_guard.*) and the holdable-pitch table (reference.hold_pitch.*),
+    when the schema has them (h17d)."""
+    if 'pitch_guard.time' in p:
+        put('pitch_guard.time', 'conditional', 'acts while the pitch predicted pitch_guard.time '
+            'ahead passes pitch_limit')
+        if p['pitch_guard.time'] > 0.0:
+            put('pitch_guard.gain', 'conditional', 'acts while the pitch predicted '
+                'pitch_guard.time ahead passes pitch_limit')
+        else:
+            put('pitch_guard.gain', 'inactive', 'pitch_guard.time is 0 (no pitch envelope)')
+    if 'reference.hold_pitch.enabled' not in p:
+        return
+    names = ['reference.hold_pitch.enabled', 'reference.hold_pitch.speeds',
+             'reference.hold_pitch.pitch']
+    if not ref:
+        put(names, 'inactive', 'reference.enabled is false')
+    elif not sched or p['reference.speed_margin'] <= 0.0:
+        put(names, 'inactive', 'the rate limit does not depend on speed (speed_scheduling off '
+            'or reference.speed_margin 0)')
+    elif not p['reference.hold_pitch.enabled']:
+        put(names[0], 'conditional', 'acts where the holdable pitch at U is below pitch_limit')
+        put(names[1:], 'inactive', 'reference.hold_pitch.enabled is false')
+    else:
+        put(names, 'conditional', 'acts where the holdable pitch at U is below pitch_limit '
+            '(on the REMUS 100 below about 0.65 m/s)')
 
 
 def _wave_activity(p, put):
