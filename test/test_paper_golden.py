@@ -1,11 +1,18 @@
-"""The paper configuration reproduces the golden main-job metrics (test/golden/).
+"""The paper configuration reproduces the golden main-job metrics (test/golden/), to the digit.
 
 Families:
 - through the nodes: one paper run (fuzzy_lead, +10 m step) by the main job's own executable,
-  three processes and the recorder, its report's metrics equal to the golden ones exactly.
-- in process: all 12 runs (3 modes x 4 scenarios) with run_scenario, to 1e-12 relative: the
-  node runs take time from the bag stamps (integer ns) and the in-process runs t = k dt, which
-  moves the last bit of integrals and crossing times, nothing more.
+  its report's metrics equal to the golden ones and to the lockstep path's exactly (so the
+  lockstep path below stands for the nodes, checked at every test run).
+- lockstep path, every run: the 12 runs (3 modes x 4 scenarios) on ``studies.simulate`` (the
+  nodes' lockstep loop in one process, from the main job's parameter files), the series read
+  back as the report reads a bag, every metric equal to the golden one exactly (NaN == NaN).
+  This is what the main job's metrics.json holds; a change of any last digit fails here.
+- in process (run_scenario, t = k dt instead of the stamps): every golden number to 1e-12
+  relative, the loose check of the core alone.
+
+The golden numbers depend on the floating-point kernels of the machine (BLAS and LAPACK in the
+plant's discretization and the sinusoid fit): see test/golden/README.md.
 """
 
 import json
@@ -23,14 +30,16 @@ from auv_depth_control.parameters.controller import paper_controller_config
 from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS, run_scenario, scenario_metrics
 
 sys.path.insert(0, os.path.join(REPO, 'tools'))
-from check_golden import compare, GOLDEN  # noqa: E402
+from check_golden import compare, GOLDEN, lockstep_metrics  # noqa: E402
 
 with open(GOLDEN) as f:
     GOLDEN_RUNS = json.load(f)
+KEYS = [(e['preset'], e['mode'], e['scenario']) for e in GOLDEN_RUNS]
 
 
 def test_one_paper_run_through_the_nodes_is_golden(tmp_path, domain_id):
-    """paper_experiment --modes fuzzy_lead --scenarios step_pos: metrics equal to the digit."""
+    """paper_experiment --modes fuzzy_lead --scenarios step_pos: metrics equal to the digit,
+    to the golden file and to the lockstep path."""
     exe = os.path.join(get_package_prefix('auv_plant_sim'), 'lib', 'auv_plant_sim',
                        'paper_experiment')
     r = subprocess.run([exe, '--out', str(tmp_path), '--modes', 'fuzzy_lead', '--scenarios',
@@ -38,7 +47,19 @@ def test_one_paper_run_through_the_nodes_is_golden(tmp_path, domain_id):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     got = json.loads((tmp_path / 'metrics.json').read_text())
-    assert compare(GOLDEN_RUNS, got, runs=[('table1', 'fuzzy_lead', 'step_pos')]) == []
+    key = ('table1', 'fuzzy_lead', 'step_pos')
+    lockstep = lockstep_metrics([key[1:]], key[0])
+    assert compare(lockstep, got, runs=[key]) == []
+    assert compare(GOLDEN_RUNS, got, runs=[key]) == []
+
+
+def test_every_paper_run_on_the_lockstep_path_is_golden_to_the_digit():
+    """The 12 runs on the lockstep loop in one process: every metric exactly the golden one."""
+    got = []
+    for preset in sorted({k[0] for k in KEYS}):
+        got += lockstep_metrics([k[1:] for k in KEYS if k[0] == preset], preset)
+    diffs = compare(GOLDEN_RUNS, got, runs=KEYS)
+    assert diffs == [], f'{len(diffs)} differences from the golden metrics:\n' + '\n'.join(diffs)
 
 
 @pytest.mark.parametrize('run', GOLDEN_RUNS, ids=lambda e: f'{e["mode"]}-{e["scenario"]}')

@@ -2,6 +2,14 @@
 """Compare a main-job metrics.json with the golden one, to the last digit.
 
     python tools/check_golden.py out/paper/metrics.json [--golden test/golden/paper_metrics.json]
+    python tools/check_golden.py --lockstep [--golden ...]
+
+``--lockstep`` computes the 12 runs itself instead of reading a metrics.json: each run on
+``studies.simulate`` (the nodes' simulation-time lockstep loop in one process, from the same
+parameter files the main job gives the nodes), its series stamped and read back as the report
+reads a bag (``lockstep_metrics``). That path gives the main job's metrics.json to the last
+digit (test/test_paper_golden.py checks it against a run through the nodes) in about a second
+of CPU per run.
 
 The golden file holds the metrics of the paper experiment (scripts/run_paper.sh, every mode x
 scenario on table1 through the real nodes) as they were before the layout and vehicle-grade
@@ -18,6 +26,7 @@ import sys
 
 GOLDEN = Path(__file__).resolve().parents[1] / 'test' / 'golden' / 'paper_metrics.json'
 KEY = ('preset', 'mode', 'scenario')
+__all__ = ['compare', 'GOLDEN', 'lockstep_metrics', 'lockstep_run', 'main']
 
 
 def compare(golden, got, runs=None):
@@ -39,14 +48,73 @@ def compare(golden, got, runs=None):
     return diffs
 
 
+def _read_back(t):
+    """A plant time as the report reads it from the bag: the node stamps t to the integer
+    nanosecond, read_run takes sec + nanosec * 1e-9 rounded to the microsecond."""
+    ns = int(round(t * 1e9))
+    return round(ns // 1_000_000_000 + (ns % 1_000_000_000) * 1e-9, 6)
+
+
+def lockstep_run(mode, scenario, preset='table1', workdir=None):
+    """The series of one paper run as ``report.read_run`` gets them from its bag, computed on
+    ``studies.simulate`` with the main job's parameter files (``paper_params_files``) and the
+    run file ``experiment.run_case`` writes for it."""
+    import tempfile
+
+    import numpy as np
+    import yaml
+
+    from auv_plant_sim.studies.experiment import paper_params_files
+    from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS, scenario_parameters
+    from auv_plant_sim.studies.simulate import load_parameters, simulate
+    params = scenario_parameters(PAPER_SCENARIOS[scenario])
+    params['plant_sim']['model.preset'] = preset
+    params['depth_controller'] = {'mode': mode}
+    with tempfile.TemporaryDirectory(dir=workdir) as d:
+        path = Path(d) / f'{preset}__{mode}__{scenario}.yaml'
+        path.write_text(yaml.safe_dump({n: {'ros__parameters': v} for n, v in params.items()}))
+        series, _ = simulate(load_parameters(paper_params_files() + [str(path)]))
+    s = {k: series[k] for k in ('depth', 'depth_rate', 'pitch', 'delta_s', 'depth_setpoint',
+                                'depth_setpoint_rate')}
+    s['t'] = np.array([_read_back(t) for t in series['t']])
+    return s
+
+
+def lockstep_metrics(runs=None, preset='table1'):
+    """Metric rows (as metrics.json holds them, without ``bag``) of ``runs`` ((mode, scenario)
+    pairs; default every mode x paper scenario), each from ``lockstep_run`` through the
+    report's own ``run_metrics``."""
+    from auv_depth_control.dual_loop import MODES
+    from auv_plant_sim.studies.report import run_metrics
+    from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS
+    runs = [(m, sc) for m in MODES for sc in PAPER_SCENARIOS] if runs is None else runs
+    rows = []
+    for mode, sc in runs:
+        s = lockstep_run(mode, sc, preset)
+        rows.append({'preset': preset, 'mode': mode, 'scenario': sc,
+                     'samples': int(len(s['t'])), **run_metrics(sc, s)})
+    return rows
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    p.add_argument('metrics', help='metrics.json written by paper_experiment / report')
+    p.add_argument('metrics', nargs='?',
+                   help='metrics.json written by paper_experiment / report')
+    p.add_argument('--lockstep', action='store_true',
+                   help='compute the runs on the lockstep loop in one process instead')
     p.add_argument('--golden', default=str(GOLDEN))
     args = p.parse_args(argv)
+    if (args.metrics is None) == (not args.lockstep):
+        p.error('give a metrics.json or --lockstep (one of them)')
     try:
         golden = json.loads(Path(args.golden).read_text())
-        got = json.loads(Path(args.metrics).read_text())
+        if args.lockstep:
+            got = []
+            for preset in sorted({e['preset'] for e in golden}):
+                got += lockstep_metrics([(e['mode'], e['scenario']) for e in golden
+                                         if e['preset'] == preset], preset)
+        else:
+            got = json.loads(Path(args.metrics).read_text())
     except (OSError, ValueError) as e:
         print(f'check_golden: {e}', file=sys.stderr)
         return 2
