@@ -30,10 +30,14 @@ from auv_depth_control.parameters.controller import paper_controller_config
 from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS, run_scenario, scenario_metrics
 
 sys.path.insert(0, os.path.join(REPO, 'tools'))
-from check_golden import compare, GOLDEN, lockstep_metrics  # noqa: E402
+from check_golden import compare, GOLDEN, GOLDENS, kernel_class, lockstep_metrics  # noqa: E402
 
-with open(GOLDEN) as f:
+# The golden file of this CPU's kernel class (test/golden/README.md); on a class without one,
+# the exact checks skip with the reason and the 1e-12 checks use the original file.
+with open(GOLDEN or GOLDENS['avx512']) as f:
     GOLDEN_RUNS = json.load(f)
+EXACT = pytest.mark.skipif(GOLDEN is None, reason=f'no golden metrics recorded for the '
+                           f'floating-point kernel class {kernel_class()} of this CPU')
 KEYS = [(e['preset'], e['mode'], e['scenario']) for e in GOLDEN_RUNS]
 
 
@@ -50,9 +54,11 @@ def test_one_paper_run_through_the_nodes_is_golden(tmp_path, domain_id):
     key = ('table1', 'fuzzy_lead', 'step_pos')
     lockstep = lockstep_metrics([key[1:]], key[0])
     assert compare(lockstep, got, runs=[key]) == []
-    assert compare(GOLDEN_RUNS, got, runs=[key]) == []
+    if GOLDEN is not None:
+        assert compare(GOLDEN_RUNS, got, runs=[key]) == []
 
 
+@EXACT
 def test_every_paper_run_on_the_lockstep_path_is_golden_to_the_digit():
     """The 12 runs on the lockstep loop in one process: every metric exactly the golden one."""
     got = []
@@ -76,3 +82,22 @@ def test_paper_runs_in_process_match_the_golden_metrics(run):
             assert math.isnan(m[name]), name
         else:
             assert m[name] == pytest.approx(v, rel=1e-12, abs=1e-12), name
+
+
+def test_the_two_golden_files_differ_only_where_the_kernels_do():
+    """The AVX2 file equals the original in every number but the 14 of the two sinusoid runs
+    (every metric) and fuzzy step_neg's rise time, and those within 1e-12 relative."""
+    a, b = (json.loads(GOLDENS[k].read_text()) for k in ('avx512', 'avx2'))
+    assert [[e[k] for k in ('preset', 'mode', 'scenario')] for e in a] == \
+        [[e[k] for k in ('preset', 'mode', 'scenario')] for e in b]
+    differ = set()
+    for x, y in zip(a, b):
+        assert x.keys() == y.keys()
+        for k, v in x.items():
+            if v == y[k] or (isinstance(v, float) and math.isnan(v) and math.isnan(y[k])):
+                continue
+            assert y[k] == pytest.approx(v, rel=1e-12), (x['mode'], x['scenario'], k)
+            differ.add((x['mode'], x['scenario'], k))
+    assert {m for m, sc, _ in differ if sc == 'sinusoid'} == {'pid', 'fuzzy_lead'}
+    assert {(m, sc) for m, sc, _ in differ if sc != 'sinusoid'} == {('fuzzy', 'step_neg')}
+    assert len(differ) == 14

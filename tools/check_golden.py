@@ -24,9 +24,36 @@ import math
 from pathlib import Path
 import sys
 
-GOLDEN = Path(__file__).resolve().parents[1] / 'test' / 'golden' / 'paper_metrics.json'
+GOLDEN_DIR = Path(__file__).resolve().parents[1] / 'test' / 'golden'
+# The golden metrics per class of floating-point kernels (test/golden/README.md: the plant's
+# discretization and the sinusoid fit go through OpenBLAS/LAPACK, whose kernels are chosen per
+# CPU, and differ in the last digits): the AVX-512 file is the original one (Intel Xeon,
+# 2026-12-13), the AVX2 one was recorded on an AMD EPYC (AVX2 + FMA) on 2026-12-17, where
+# every other number equals the original.
+GOLDENS = {'avx512': GOLDEN_DIR / 'paper_metrics.json',
+           'avx2': GOLDEN_DIR / 'paper_metrics.avx2.json'}
 KEY = ('preset', 'mode', 'scenario')
-__all__ = ['compare', 'GOLDEN', 'lockstep_metrics', 'lockstep_run', 'main']
+__all__ = ['compare', 'GOLDEN', 'GOLDENS', 'kernel_class', 'lockstep_metrics', 'lockstep_run',
+           'main']
+
+
+def kernel_class():
+    """'avx512' (OpenBLAS's SkylakeX kernels), 'avx2' (AVX2 and FMA: Haswell/Zen kernels)
+    or 'generic', from numpy's view of the CPU."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as f
+    except ImportError:   # numpy < 2
+        from numpy.core._multiarray_umath import __cpu_features__ as f
+    if f.get('AVX512F') and f.get('AVX512_SKX'):
+        return 'avx512'
+    if f.get('AVX2') and f.get('FMA3'):
+        return 'avx2'
+    return 'generic'
+
+
+# The golden file of this machine's kernel class (None: no golden file was recorded for it;
+# the checks then compare with the original file and say so).
+GOLDEN = GOLDENS.get(kernel_class())
 
 
 def compare(golden, got, runs=None):
@@ -102,8 +129,16 @@ def main(argv=None):
                    help='metrics.json written by paper_experiment / report')
     p.add_argument('--lockstep', action='store_true',
                    help='compute the runs on the lockstep loop in one process instead')
-    p.add_argument('--golden', default=str(GOLDEN))
+    p.add_argument('--golden', default=None,
+                   help='golden metrics (default: the file of the kernel class of this CPU, '
+                   f'{kernel_class()}: test/golden/README.md)')
     args = p.parse_args(argv)
+    if args.golden is None:
+        if GOLDEN is None:
+            print(f'check_golden: no golden metrics for the kernel class {kernel_class()}; '
+                  'comparing with the original (AVX-512) file: expect last-digit differences',
+                  file=sys.stderr)
+        args.golden = str(GOLDEN or GOLDENS['avx512'])
     if (args.metrics is None) == (not args.lockstep):
         p.error('give a metrics.json or --lockstep (one of them)')
     try:
