@@ -141,7 +141,7 @@ BUILD_SHA="$({
   echo "$ROOT $MODE $REQ_SHA"
   cat "$VENV/pyvenv.cfg"  # the interpreter and its version
   sha256sum scripts/setup.sh
-  ls config/*.yaml  # installed into share/ (one link each with --symlink-install)
+  ls auv_*/config/*.yaml  # installed into share/ (one link each with --symlink-install)
   find "${PACKAGES[@]}" -path '*/test' -prune -o -type f \( -name package.xml \
       -o -name setup.py -o -name setup.cfg -o -name CMakeLists.txt -o -name '*.msg' \
       -o -name '*.srv' -o -name '*.action' -o -path '*/resource/*' \) -print0 \
@@ -153,6 +153,10 @@ if [ -f install/setup.bash ] && [ "$(cat "$STAMP" 2>/dev/null)" = "$BUILD_SHA" ]
 else
   say "colcon build ${PACKAGES[*]} (logs: log/latest_build)"
   rm -f "$STAMP"
+  # colcon never removes an installed file whose source is gone: drop the installed config
+  # folders, so that a file moved to the other package is found only where it now lives.
+  rm -rf install/auv_depth_control/share/auv_depth_control/config \
+    install/auv_plant_sim/share/auv_plant_sim/config
   # colcon under the venv's python (console scripts then get it as their interpreter), which
   # also works when colcon is in the system site-packages and the venv has no bin/colcon.
   "$PY" -c 'import sys, colcon_core.command as c; sys.exit(c.main())' build --symlink-install \

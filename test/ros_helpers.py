@@ -5,8 +5,12 @@ import subprocess
 import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# A checkout's config/ links to the packages' files (auv_depth_control/config: the controller
+# side, autopilot.yaml; auv_plant_sim/config: the simulator side, plant_sim.yaml,
+# sim_lockstep.yaml, the paper's and the studies' configurations).
 CONFIG = os.path.join(REPO, 'config')
 AUTOPILOT_YAML = os.path.join(CONFIG, 'autopilot.yaml')
+PLANT_YAML = os.path.join(CONFIG, 'plant_sim.yaml')
 LOCKSTEP_YAML = os.path.join(CONFIG, 'sim_lockstep.yaml')
 
 

@@ -5,6 +5,7 @@ own argument parsing, gives the same series bit for bit as the report's run of t
 Family "criteria": the issue-13 rows flag a limit cycle and a slow step (synthetic series).
 """
 
+import os
 import shlex
 
 import numpy as np
@@ -18,7 +19,8 @@ from auv_plant_sim.studies import simulate as sim
 
 def test_printed_command_reproduces_the_run(tmp_path, monkeypatch, capsys):
     """``simulate <the printed arguments>`` writes exactly the report's delta_s and depth."""
-    monkeypatch.chdir(ar.find_config('autopilot.yaml').rsplit('/config/', 1)[0])
+    # The printed command is for a checkout (its config/ links to both packages' files).
+    monkeypatch.chdir(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     job = ar.issue13_jobs('vehicle pid', seed=3)['step10@1.5']
     files, ov = job
     ov['plant_sim']['sim.duration'] = 20.0

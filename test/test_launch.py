@@ -33,7 +33,10 @@ def test_simulation_launch_records_a_replayable_run(tmp_path, domain_id, capsys)
     assert r.returncode == 0, out[-3000:]
     assert 'process has finished cleanly' in out and '[ERROR]' not in out, out[-3000:]
     stored = sorted(p.name for p in (bag / 'run_params').iterdir())
-    assert stored == ['00_autopilot.yaml', '01_sim_lockstep.yaml', '02_launch_overrides.yaml']
+    # Each package's defaults (the controller's, the simulator's), the lockstep overlay, the
+    # launch's own overrides.
+    assert stored == ['00_autopilot.yaml', '01_plant_sim.yaml', '02_sim_lockstep.yaml',
+                      '03_launch_overrides.yaml']
     assert replay_main([str(bag)]) == 0
     text = capsys.readouterr().out
     assert 'stored with the bag' in text and 'steps 201, compared 201' in text, text

@@ -9,7 +9,7 @@ from ament_index_python.packages import get_package_prefix
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from ros_helpers import AUTOPILOT_YAML, params_args, wait_for
+from ros_helpers import AUTOPILOT_YAML, params_args, PLANT_YAML, wait_for
 import yaml
 
 from auv_depth_control.controller_node import DepthControllerNode
@@ -25,12 +25,15 @@ def controller(ros_context, executor):
 
 
 def test_yaml_loads_into_every_node(ros_context, executor):
-    """Every parameter in config/autopilot.yaml is what the node holds after start."""
-    with open(AUTOPILOT_YAML) as f:
-        doc = yaml.safe_load(f)
+    """Every parameter in the shipped autopilot.yaml and plant_sim.yaml is what the node
+    holds after start."""
+    doc = {}
+    for path in (AUTOPILOT_YAML, PLANT_YAML):
+        with open(path) as f:
+            doc.update(yaml.safe_load(f))
     for cls, name in ((PlantSimNode, 'plant_sim'), (DepthControllerNode, 'depth_controller'),
                       (SetpointNode, 'setpoint')):
-        node = cls(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
+        node = cls(context=ros_context, cli_args=params_args(AUTOPILOT_YAML, PLANT_YAML))
         for key, value in doc['/**/' + name]['ros__parameters'].items():
             assert node.get_parameter(key).value == value, (name, key)
         assert node.params.values == {k: node.get_parameter(k).value

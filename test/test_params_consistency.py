@@ -2,7 +2,9 @@
 declared parameters agree, before and after a runtime change.
 
 Families:
-- generated files: config/autopilot.yaml and the README reference are what the schemas render.
+- generated files: autopilot.yaml (auv_depth_control: the controller side), plant_sim.yaml
+  (auv_plant_sim: the simulator side) and the parameter reference are what the schemas render;
+  each package's file holds only its own package's nodes.
 - paper configuration: config/paper.yaml sets every parameter of every node (frozen values),
   except those added after it froze (controller.PAPER_UNSET), whose defaults it ran with.
 - declared parameters: each node declares exactly its schema, with the YAML's values, and
@@ -14,7 +16,7 @@ import subprocess
 import sys
 
 from rclpy.parameter import Parameter
-from ros_helpers import AUTOPILOT_YAML, CONFIG, params_args, REPO
+from ros_helpers import AUTOPILOT_YAML, CONFIG, params_args, PLANT_YAML, REPO
 import yaml
 
 from auv_depth_control.controller_node import DepthControllerNode
@@ -30,10 +32,13 @@ NODES = {'plant_sim': PlantSimNode, 'depth_controller': DepthControllerNode,
          'setpoint': SetpointNode, 'nav_adapter': NavAdapterNode}
 
 
-def _blocks(path):
-    with open(path) as f:
-        doc = yaml.safe_load(f)
-    return {key.split('/')[-1]: block['ros__parameters'] for key, block in doc.items()}
+def _blocks(*paths):
+    out = {}
+    for path in paths:
+        with open(path) as f:
+            doc = yaml.safe_load(f)
+        out.update({key.split('/')[-1]: block['ros__parameters'] for key, block in doc.items()})
+    return out
 
 
 def test_generated_files_are_up_to_date():
@@ -43,9 +48,20 @@ def test_generated_files_are_up_to_date():
     assert r.returncode == 0, r.stderr
 
 
+def test_each_package_ships_only_its_own_nodes():
+    """autopilot.yaml (auv_depth_control) holds the controller side, plant_sim.yaml
+    (auv_plant_sim) the simulator's; both are the packages' own files, not links out."""
+    ctrl = os.path.join(REPO, 'auv_depth_control', 'config', 'autopilot.yaml')
+    plant = os.path.join(REPO, 'auv_plant_sim', 'config', 'plant_sim.yaml')
+    assert set(_blocks(ctrl)) == {'depth_controller', 'setpoint', 'nav_adapter'}
+    assert set(_blocks(plant)) == {'plant_sim'}
+    assert os.path.realpath(AUTOPILOT_YAML) == ctrl and os.path.realpath(PLANT_YAML) == plant
+
+
 def test_shipped_defaults_equal_the_schema_defaults():
-    """Every parameter in autopilot.yaml, each with its schema default, and nothing else."""
-    blocks = _blocks(AUTOPILOT_YAML)
+    """Every parameter in autopilot.yaml + plant_sim.yaml, each with its schema default, and
+    nothing else."""
+    blocks = _blocks(AUTOPILOT_YAML, PLANT_YAML)
     for node, specs in SCHEMAS.items():
         want = {s.name: (list(s.default) if isinstance(s.default, tuple) else s.default)
                 for s in specs}
@@ -66,9 +82,9 @@ def test_paper_yaml_sets_every_parameter():
 
 def test_nodes_declare_their_schema_and_follow_changes(ros_context):
     """Declared names = schema names; values = YAML; params.values tracks accepted changes."""
-    blocks = _blocks(AUTOPILOT_YAML)
+    blocks = _blocks(AUTOPILOT_YAML, PLANT_YAML)
     for name, cls in NODES.items():
-        node = cls(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
+        node = cls(context=ros_context, cli_args=params_args(AUTOPILOT_YAML, PLANT_YAML))
         try:
             # rclpy's own: use_sim_time, start_type_description_service
             declared = {n for n in node._parameters

@@ -2,7 +2,10 @@
 
 With ament_index_python importable but AMENT_PREFIX_PATH unset, the ament lookup raises
 OSError (EnvironmentError); find_config must fall back to the source tree, as documented, so
-that the pure-core tests run without a build (it raised instead).
+that the pure-core tests run without a build (it raised instead). Each package's files come
+from that package's own folder: the controller's from auv_depth_control/config; the
+simulator's from auv_plant_sim/config when that package is on the path, and not at all when
+it is not (the controller alone).
 """
 
 import json
@@ -13,15 +16,38 @@ import sys
 import auv_depth_control
 
 HERE = os.path.dirname(os.path.realpath(auv_depth_control.__file__))
+PKG = os.path.dirname(HERE)                                   # auv_depth_control/ (package)
+SIM = os.path.join(os.path.dirname(PKG), 'auv_plant_sim')     # its sibling in a checkout
+CODE = """
+import json, sys
+from auv_depth_control.parameters.files import find_config
+out = {}
+for name in sys.argv[1:]:
+    try:
+        out[name] = find_config(name)
+    except FileNotFoundError as e:
+        out[name] = 'missing: ' + str(e)
+print(json.dumps(out))
+"""
 
 
-def test_unsourced_checkout_finds_the_source_tree_config():
+def _find(pythonpath, *names):
     env = {k: v for k, v in os.environ.items() if k not in ('AMENT_PREFIX_PATH',
                                                             'AUV_CONFIG_DIR')}
-    env['PYTHONPATH'] = os.path.dirname(HERE)
-    code = ('import json; from auv_depth_control.parameters.files import find_config; '
-            'print(json.dumps(find_config("paper.yaml")))')
-    out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
+    env['PYTHONPATH'] = os.pathsep.join(pythonpath)
+    out = subprocess.run([sys.executable, '-c', CODE, *names], env=env, capture_output=True,
                          text=True, check=True, cwd='/')
-    path = json.loads(out.stdout)
-    assert os.path.isfile(path) and path.endswith(os.path.join('config', 'paper.yaml'))
+    return json.loads(out.stdout)
+
+
+def test_unsourced_checkout_finds_each_package_config_in_its_folder():
+    found = _find([PKG, SIM], 'autopilot.yaml', 'paper.yaml', 'plant_sim.yaml')
+    assert found['autopilot.yaml'] == os.path.join(PKG, 'config', 'autopilot.yaml')
+    for name in ('paper.yaml', 'plant_sim.yaml'):
+        assert found[name] == os.path.join(SIM, 'config', name), found
+
+
+def test_controller_alone_does_not_find_the_simulator_files():
+    found = _find([PKG], 'autopilot.yaml', 'paper.yaml')
+    assert os.path.isfile(found['autopilot.yaml'])
+    assert found['paper.yaml'].startswith('missing: paper.yaml not found in: '), found

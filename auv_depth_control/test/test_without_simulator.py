@@ -10,7 +10,7 @@ import sys
 import textwrap
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-YAML = os.path.join(HERE, '..', '..', 'config', 'autopilot.yaml')
+YAML = os.path.join(HERE, '..', 'config', 'autopilot.yaml')   # the package's own
 
 PROGRAM = textwrap.dedent("""
     import importlib.abc, sys, time

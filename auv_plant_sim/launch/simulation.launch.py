@@ -5,8 +5,11 @@
         bag:=out/run1                                                    # lockstep, recorded
 
 Arguments (``ros2 launch auv_plant_sim simulation.launch.py --show-args``):
-  params_file  the parameter file of every node (default: the shipped autopilot.yaml)
-  extra_params a second file loaded after it ('' = none; e.g. config/paper.yaml's overrides)
+  params_file  the parameter file of every node (default: the shipped defaults, the
+               controller's autopilot.yaml (share/auv_depth_control/config) and the
+               simulator's plant_sim.yaml (share/auv_plant_sim/config))
+  extra_params a second file loaded after it ('' = none; e.g. an overlay such as
+               paper_favourable.yaml over params_file:=.../paper.yaml)
   clock        wall (real time) | sim (the plant owns /clock: deterministic lockstep, adds
                the shipped sim_lockstep.yaml)
   use_sim_time '' (follow clock) | true | false
@@ -33,7 +36,8 @@ import yaml
 from auv_depth_control.parameters.files import find_config
 
 ARGS = (
-    ('params_file', '', 'parameter file of every node (default: the shipped autopilot.yaml)'),
+    ('params_file', '', 'parameter file of every node (default: the shipped autopilot.yaml '
+                        'of auv_depth_control and plant_sim.yaml of auv_plant_sim)'),
     ('extra_params', '', 'a second parameter file loaded after params_file'),
     ('clock', 'wall', 'wall | sim (deterministic lockstep, adds sim_lockstep.yaml)'),
     ('use_sim_time', '', "'' (follow clock) | true | false"),
@@ -78,7 +82,9 @@ def _nodes(context):
         raise ValueError(f"clock:={a['clock']}: wall or sim")
     if a['record'] not in ('true', 'false'):
         raise ValueError(f"record:={a['record']}: true or false")
-    files = [a['params_file'] or find_config('autopilot.yaml')]
+    # Each package's own defaults (the controller's, the simulator's), or the user's file.
+    files = ([a['params_file']] if a['params_file']
+             else [find_config('autopilot.yaml'), find_config('plant_sim.yaml')])
     if a['extra_params']:
         files.append(a['extra_params'])
     sim = a['clock'] == 'sim'
