@@ -107,8 +107,10 @@ def test_controller_released_alone_has_its_config_and_nothing_of_the_simulator(
     assert f.is_symlink() == symlink, f'{f}: not installed as expected'
     blocks = _blocks(f)
     assert set(blocks) == CONTROLLER_NODES, f'{f}: {sorted(blocks)}'
-    text = f.read_text()
-    assert 'plant_sim:' not in text and 'sim.' not in text.replace('use_sim_time', '')
+    from auv_plant_sim.params import PLANT_PARAMS  # (the test's process has both packages)
+    plant_names = {s.name for s in PLANT_PARAMS}
+    for node, block in blocks.items():
+        assert not plant_names & set(block), (node, sorted(plant_names & set(block)))
 
     # As a user would: source the install's local_setup, then run from elsewhere, with the
     # workspace's messages (a dependency, released on its own) and nothing of the simulator.

@@ -5,6 +5,10 @@ One adaptation, said here: the quick start's test command (`bash scripts/test.sh
 with `--collect-only` added, so that it sets up, lints, type-checks and collects every test
 but does not run the suite from inside the suite (CI runs exactly that command: .ci/run).
 Blocks that use `ros2` skip, with the reason, where the ros2 command line is absent.
+
+The table of executables: each one runs by its bare name after `source scripts/env.sh`, and
+`EXE --help` prints its usage and exits 0 at once, without starting a node or a run (no log
+line of a node, no process left waiting on DDS).
 """
 
 import os
@@ -17,6 +21,12 @@ from ros2_cli import require_ros2, ros_env
 from ros_helpers import REPO
 
 README = os.path.join(REPO, 'README.md')
+
+
+def executables():
+    """The executables of the README's table (its second column)."""
+    text = open(README).read()
+    return re.findall(r'^\| auv_\w+ \| `(\w+)` \|', text, flags=re.M)
 
 
 def blocks():
@@ -46,5 +56,25 @@ def test_readme_block_runs(index, domain_id):
     assert r.returncode == 0, f'README block {index}:\n{code}\n---\n{out[-4000:]}'
     if 'replay_check' in code:
         assert 'PASS' in out and 'stored with the bag' in out, out[-3000:]
-    if 'plant_sim $P' in code:
+    if 'plant_sim --ros-args' in code:
         assert '20.00 s simulated' in out, out[-3000:]
+
+
+def test_readme_lists_every_console_script():
+    """The table has every console script of both packages' setup.py, and nothing else."""
+    declared = set()
+    for pkg in ('auv_depth_control', 'auv_plant_sim'):
+        with open(os.path.join(REPO, pkg, 'setup.py')) as f:
+            declared |= set(re.findall(r"^\s+'(\w+) = [\w.]+:\w+',$", f.read(), flags=re.M))
+    assert declared and sorted(executables()) == sorted(declared)
+
+
+@pytest.mark.parametrize('exe', executables())
+def test_readme_executable_help_starts_nothing(exe, domain_id):
+    path = shutil.which(exe)
+    assert path, f'{exe}: not on PATH after source scripts/env.sh'
+    r = subprocess.run([path, '--help'], env=ros_env(domain_id), capture_output=True,
+                       text=True, timeout=120)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0 and r.stdout.startswith('usage:'), out[-2000:]
+    assert '[INFO]' not in out and '[WARN]' not in out and '[ERROR]' not in out, out[-2000:]
