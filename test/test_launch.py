@@ -32,6 +32,8 @@ def test_simulation_launch_records_a_replayable_run(tmp_path, domain_id, capsys)
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-3000:]
     assert 'process has finished cleanly' in out and '[ERROR]' not in out, out[-3000:]
+    # One node per name: no helper node renamed by the launch's __node remap.
+    assert 'already registered' not in out, out[-3000:]
     stored = sorted(p.name for p in (bag / 'run_params').iterdir())
     # Each package's defaults (the controller's, the simulator's), the lockstep overlay, the
     # launch's own overrides.

@@ -78,8 +78,11 @@ class SourceProbe:
         self.trackers = {t: SourceTracker(window) for t in topics}
         self._reported = {t: 0 for t in topics}
         ns = node.get_namespace()
+        # use_global_arguments=False: a process started with `-r __node:=NAME` (what
+        # `ros2 launch` passes for a Node's name) would give this helper the node's own
+        # name, two nodes of one name in the graph (rcl warns "Publisher already registered").
         self.node = Node(f'{node.get_name()}_sources', namespace=ns, context=node.context,
-                         start_parameter_services=False)
+                         start_parameter_services=False, use_global_arguments=False)
         for topic, (msg_type, qos) in topics.items():
             self.node.create_subscription(
                 msg_type, node.resolve_topic_name(topic),

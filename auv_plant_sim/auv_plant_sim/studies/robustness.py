@@ -5,7 +5,8 @@
                      [--worst 10] [--worst-by iae] [--markdown F] [--json F]
 
 The base case is what the nodes would run: the plant_sim, depth_controller and setpoint blocks
-of the parameter files (default config/autopilot.yaml) over the schema defaults, read with
+of the parameter files (default: the shipped autopilot.yaml and plant_sim.yaml) over the
+schema defaults, read with
 ``load_yaml_params`` and the node schemas, built with ``plant_from_params``,
 ``controller_from_params`` and ``setpoint_from_params``, at the controller's ``rate_hz``. Each
 case overrides plant parameters: every ``--range`` name uniform in [LO, HI] (defaults:
@@ -92,7 +93,8 @@ class StudyBase:
 
 def load_base(files=None, duration=120.0):
     if not files:
-        files = [find_config('autopilot.yaml')]
+        # The shipped defaults of each side: the controller's and the simulator's.
+        files = [find_config('autopilot.yaml'), find_config('plant_sim.yaml')]
     return StudyBase(files, duration)
 
 
@@ -425,7 +427,8 @@ def _parser():
     p.add_argument('--duration', type=cli.positive(86400.0, 's'), default=120.0,
                    help='s of simulation per case (> 0, at most 86400)')
     p.add_argument('--params-file', action='append', default=[], type=cli.input_file,
-                   help='ROS parameter file (repeatable; default config/autopilot.yaml)')
+                   help='ROS parameter file (repeatable; default the shipped autopilot.yaml '
+                        'and plant_sim.yaml)')
     p.add_argument('--range', action='append', default=[], metavar='NAME=LO:HI',
                    type=cli.range_item,
                    help='plant parameter drawn uniformly (replaces the default ranges)')
