@@ -6,16 +6,19 @@
   command exactly; with the shipped defaults instead it fails and says why.
 - autopilot.launch.py with a namespace and remapped vehicle topics: Odometry on the vehicle's
   topic and a setpoint in, the stern-plane command out on the vehicle's actuator topic, the
-  controller armed (autostart) and controlling.
+  controller armed (autostart) and controlling; stopping the launch (SIGINT, as Ctrl-C) leaves
+  none of its nodes behind.
 - replay_check's reasons (no launch needed): a wall-clock bag is named as such.
 """
 
+import os
+import signal
 import subprocess
 
 import pytest
 from rclpy.node import Node
 from ros2_cli import require_ros2, ros_env
-from ros_helpers import AUTOPILOT_YAML, stop_processes, wait_for
+from ros_helpers import AUTOPILOT_YAML, wait_for
 
 from auv_depth_control.bag.replay import main as replay_main
 from auv_depth_control.bag.replay import ReplayResult
@@ -83,15 +86,42 @@ def test_autopilot_launch_remaps_the_vehicle_topics(ros_context, executor, domai
                              'namespace:=auv1', 'odom:=/nav/odometry',
                              'delta_s_cmd:=/actuators/stern_plane'],
                             env=ros_env(domain_id), stdout=open(log, 'w'),
-                            stderr=subprocess.STDOUT)
+                            stderr=subprocess.STDOUT, start_new_session=True)
     try:
         assert wait_for(lambda: veh.states and not veh.states[-1].failsafe_active, 90.0,
                         executor), log.read_text()[-3000:]
     finally:
-        stop_processes([proc])
+        left = _stop_launch(proc)
+    assert not left, f'nodes left running after the launch ended: {left}'
     last = veh.states[-1]
     assert last.depth == pytest.approx(3.0) and last.depth_setpoint == pytest.approx(6.0)
     assert veh.cmds, 'no command on the remapped actuator topic'
+
+
+def _stop_launch(proc, timeout=60.0):
+    """Ctrl-C the launch (its own session: the launch and its nodes), wait for it; then kill
+    whatever of that session still runs. Returns the pids that outlived the launch."""
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(10.0)
+    left = [int(p) for p in os.listdir('/proc') if p.isdigit() and _session(int(p)) == proc.pid]
+    for pid in left:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    return left
+
+
+def _session(pid):
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return int(f.read().rsplit(')', 1)[1].split()[4])   # field 6: the session id
+    except (OSError, IndexError, ValueError):
+        return None
 
 
 def test_replay_names_a_wall_clock_bag():
