@@ -224,6 +224,7 @@ class DepthControllerNode(LifecycleNode):
                 SubscriptionEventCallbacks(incompatible_qos=lambda e: log.error(
                     incompatible_qos_message(name, e, 'pub'))))))
         self._sp_sub = None
+        self._sp_retired = []   # replaced setpoint subscriptions, destroyed at the next check
         self._subscribe_setpoint()
         # Each periodic task runs on its timer and, when the executor is late with it (an
         # input flood), from the input callbacks (runtime.Periodic).
@@ -276,6 +277,7 @@ class DepthControllerNode(LifecycleNode):
                 self.destroy_publisher(e)
         self._entities = []
         self._sp_sub = None
+        self._sp_retired = []
         self.source_probe = None
         self.periodic = (self._diag,)
         self.autopilot = None
@@ -329,13 +331,19 @@ class DepthControllerNode(LifecycleNode):
         """(Re)subscribe ``depth_setpoint`` with the durability its publishers offer: a
         latched (TRANSIENT_LOCAL) setpoint is received again after a restart, and a VOLATILE
         publisher (``ros2 topic pub``) still matches."""
+        for old in self._sp_retired:   # replaced at an earlier check: no wait set holds it now
+            self._entities.remove(old)
+            self.destroy_subscription(old)
+        self._sp_retired = []
         want = setpoint_durability(self.get_publishers_info_by_topic(
             self.resolve_topic_name('depth_setpoint')))
         if self._sp_sub is not None:
             if self._sp_durability == want:
                 return
-            self._entities.remove(self._sp_sub)
-            self.destroy_subscription(self._sp_sub)
+            # Retired, not destroyed: this runs in a callback of the executor, which may hold
+            # the subscription's QoS event in the wait set it is working through (destroyed,
+            # rclpy raises InvalidHandle from spin_once). Its messages are ignored from now on.
+            self._sp_retired.append(self._sp_sub)
             self.get_logger().info(f'depth_setpoint: a publisher offers {want.name.lower()} '
                                    'durability: subscribed again to match it')
         self._sp_durability = want
@@ -347,8 +355,14 @@ class DepthControllerNode(LifecycleNode):
             if e.last_policy_kind != QoSPolicyKind.DURABILITY:   # that one: subscribe again
                 self.get_logger().error(incompatible_qos_message(name, e, 'pub'))
 
+        token = self._sp_token = object()
+
+        def on_setpoint(msg):
+            if token is self._sp_token:   # the current subscription, not a retired one
+                self._on_setpoint(msg)
+
         self._sp_sub = self.create_subscription(
-            DepthSetpoint, 'depth_setpoint', self._on_setpoint, qos,
+            DepthSetpoint, 'depth_setpoint', on_setpoint, qos,
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
         self._entities.append(self._sp_sub)
 
