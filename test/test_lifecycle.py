@@ -127,14 +127,17 @@ def test_arm_disarm_rearm_bumpless(ros_context, executor):
     assert max(steps) < 0.02, max(steps)   # no jump (the unlimited loop alone would jump)
     assert abs(rearmed[-1] - NEUTRAL) > 0.01   # and it does control
 
-    # Cleanup: back to unconfigured, commands stop, the source probe's thread and node go.
+    # Cleanup: back to unconfigured, commands stop, the subscriptions (and the source probe
+    # that counts their writers) go.
     probe = ctrl.source_probe
-    assert probe is not None and probe._thread.is_alive()
+    inputs = ('/state', '/depth_setpoint')
+    assert probe is not None and sum(s.topic_name.endswith(inputs)
+                                     for s in ctrl.subscriptions) == 2
     assert ctrl.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
     assert ctrl.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
     assert ctrl.lifecycle_state == 'unconfigured'
     assert ctrl.source_probe is None and ctrl.supervisor is None
-    assert not probe._thread.is_alive()
+    assert not any(s.topic_name.endswith(inputs) for s in ctrl.subscriptions)
     executor.spin_once(timeout_sec=0.2)
     k = len(veh.cmds)
     n = len(veh.diag)

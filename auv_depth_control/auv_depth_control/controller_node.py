@@ -218,9 +218,12 @@ class DepthControllerNode(LifecycleNode):
         # has the fin reading (published just before the state) when the state comes.
         ents.append(self.create_subscription(JointState, p['actuator_monitor.feedback_topic'],
                                              self._on_joint_state, CONTROL_QOS))
+        # Live publishers of the inputs, from the message info of these subscriptions.
+        self.source_probe = SourceProbe(('state', 'depth_setpoint'), self._sources_changed)
         name = self.resolve_topic_name('state')
         ents.append(self.create_subscription(
-            DepthPlaneState, 'state', self._on_state, CONTROL_QOS, event_callbacks=(
+            DepthPlaneState, 'state', self.source_probe.callback('state', self._on_state),
+            CONTROL_QOS, event_callbacks=(
                 SubscriptionEventCallbacks(incompatible_qos=lambda e: log.error(
                     incompatible_qos_message(name, e, 'pub'))))))
         self._sp_sub = None
@@ -239,11 +242,6 @@ class DepthControllerNode(LifecycleNode):
         ents.append(self.create_timer(graph.period, graph.from_timer, clock=steady))
         self.periodic = (loop, self._diag, graph)
         self.sources = {'state': 0, 'depth_setpoint': 0}
-        # Its own node and thread (sources.py): stopped and destroyed by cleanup.
-        self.source_probe = SourceProbe(
-            self, {'state': (DepthPlaneState, CONTROL_QOS),
-                   'depth_setpoint': (DepthSetpoint, CONTROL_QOS)}, self._sources_changed)
-        ents.append(self.source_probe)
         self._entities = ents + self._entities
         self.lifecycle_state = 'inactive'
         log.info(f'configured: mode {cfg.mode}, {p["rate_hz"]} Hz, trigger {p["trigger"]}; '
@@ -266,9 +264,7 @@ class DepthControllerNode(LifecycleNode):
         self.armed = False
         for e in self._entities:
             kind = type(e).__name__
-            if isinstance(e, SourceProbe):
-                e.destroy()   # its thread stopped, its node destroyed
-            elif kind == 'Timer':
+            if kind == 'Timer':
                 self.destroy_timer(e)
             elif kind == 'Subscription':
                 self.destroy_subscription(e)
@@ -348,12 +344,14 @@ class DepthControllerNode(LifecycleNode):
                 self.get_logger().error(incompatible_qos_message(name, e, 'pub'))
 
         self._sp_sub = self.create_subscription(
-            DepthSetpoint, 'depth_setpoint', self._on_setpoint, qos,
+            DepthSetpoint, 'depth_setpoint',
+            self.source_probe.callback('depth_setpoint', self._on_setpoint), qos,
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
         self._entities.append(self._sp_sub)
 
     def _check_sources(self):
         self._subscribe_setpoint()
+        self.source_probe.check_expired()   # a writer gone silent: reported
         for topic in self.sources:   # reported only: a dead endpoint stays ~20 s in the graph
             self.sources[topic] = self.count_publishers(topic)
 
@@ -378,11 +376,6 @@ class DepthControllerNode(LifecycleNode):
         n = self.live_sources(topic)
         return f'{n} live publishers on {topic} (one source expected)' if n > 1 else ''
 
-    def destroy_node(self):
-        if self.source_probe is not None:   # destroyed while configured
-            self.source_probe.destroy()
-            self.source_probe = None
-        return super().destroy_node()
 
     def _poll(self):
         for task in self.periodic:

@@ -11,12 +11,23 @@ continues none (its number is not above any live stream's) is a new writer. So a
 writer shows up with its first sample (two streams cannot share a number), and a dead one
 stops counting ``window`` s after its last sample, whatever the graph says.
 
-``SourceTracker`` is the pure rule (tested directly); ``SourceProbe`` feeds it from raw
-subscriptions with message info. rclpy 7.1.6's EventsExecutor cannot run a callback that takes
-the message info (SystemError), so the probe has its own node on a SingleThreadedExecutor in
-a daemon thread; the node's own callbacks only read the counts.
+``SourceTracker`` is the pure rule (tested directly); ``SourceProbe`` feeds it from the message
+info of the node's own subscriptions: ``probe.callback(topic, fn)`` is the subscription's
+callback, which offers each sample's sequence number to the topic's tracker, then calls
+``fn(msg)``. So a second writer counts from its first sample, before that sample is used, and
+nothing else is needed per sample: no second subscription, node, executor or thread (an earlier
+probe had all four; its own SingleThreadedExecutor thread woke for every sample and cost more
+CPU than the whole lockstep step). Call ``check_expired()`` from a slow timer: it reports
+writers that went silent (``on_change``).
+
+Both executors pass the message info to it: the SingleThreadedExecutor calls a
+message-and-info callback with ``(msg, info)``, rclpy 7.1.6's EventsExecutor with the one
+tuple ``((msg, info),)`` (its HandleSubscriptionReady; a plain two-parameter callback fails
+there with ``SystemError: null argument to internal routine``). The callback takes either form
+and declares two parameters (``__signature__``) so that rclpy asks for the info.
 """
 
+import inspect
 import threading
 import time
 
@@ -62,72 +73,66 @@ class SourceTracker:
         return len(self._streams)
 
 
+_TWO = inspect.Signature([inspect.Parameter(n, inspect.Parameter.POSITIONAL_ONLY)
+                          for n in ('msg', 'info')])
+
+
+class _InfoCallback:
+    """A subscription callback that offers each sample's info to the probe, then calls
+    ``fn(msg)``; called as ``(msg, info)`` or ``((msg, info),)`` (see the module's note)."""
+
+    __signature__ = _TWO   # rclpy: a callback with the message info
+    __slots__ = ('fn', 'offer')
+
+    def __init__(self, offer, fn):
+        self.offer, self.fn = offer, fn
+
+    def __call__(self, *args):
+        msg, info = args if len(args) == 2 else args[0]
+        self.offer(info)
+        return self.fn(msg)
+
+
 class SourceProbe:
-    """Counts the live publishers of ``topics`` ({name: (msg type, qos)}) of ``node``.
+    """Counts the live publishers of ``topics`` (names) from the message info of the node's
+    own subscriptions, made with ``callback(topic, fn)``.
 
-    ``on_change(topic, live)`` is called (from the probe's thread) when a topic's count of
-    live writers changes. ``live(topic)`` reads the count now; ``destroy()`` stops it."""
+    ``on_change(topic, live)`` is called (in the thread that delivered the sample, or the one
+    calling ``check_expired``) when a topic's count of live writers changes. ``live(topic)``
+    reads the count now."""
 
-    def __init__(self, node, topics, on_change=None, window=SOURCE_WINDOW,
-                 clock=time.monotonic):
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
+    def __init__(self, topics, on_change=None, window=SOURCE_WINDOW, clock=time.monotonic):
         self.clock = clock
         self.on_change = on_change
         self._lock = threading.Lock()
         self.trackers = {t: SourceTracker(window) for t in topics}
         self._reported = {t: 0 for t in topics}
-        ns = node.get_namespace()
-        self.node = Node(f'{node.get_name()}_sources', namespace=ns, context=node.context,
-                         start_parameter_services=False)
-        for topic, (msg_type, qos) in topics.items():
-            self.node.create_subscription(
-                msg_type, node.resolve_topic_name(topic),
-                lambda msg, info, t=topic: self._on(t, info), qos, raw=True)
-        self.executor = SingleThreadedExecutor(context=node.context)
-        self.executor.add_node(self.node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True,
-                                        name=f'{node.get_name()} sources')
-        self._thread.start()
 
-    def _spin(self):
-        while not self._stop.is_set() and self.node.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.1)
-                self._check_expired()
-            except Exception:   # noqa: BLE001 - the context went down under us: stop
-                if self._stop.is_set() or not self.node.context.ok():
-                    return
-                raise
+    def callback(self, topic, fn):
+        """The subscription callback for ``topic``: counts its sample's writer, then
+        ``fn(msg)``."""
+        tracker = self.trackers[topic]
 
-    def _on(self, topic, info):
-        seq = info.get('publication_sequence_number') if isinstance(info, dict) else None
-        with self._lock:
-            n = self.trackers[topic].offer(seq, self.clock())
-        self._report(topic, n)
+        def offer(info):
+            seq = info.get('publication_sequence_number') if isinstance(info, dict) else None
+            with self._lock:
+                n = tracker.offer(seq, self.clock())
+            if n != self._reported[topic]:
+                self._report(topic, n)
+        return _InfoCallback(offer, fn)
 
-    def _check_expired(self):
+    def check_expired(self):
+        """Report the topics whose writers went silent (call it from a slow timer)."""
         for topic in self.trackers:
-            self._report(topic, self.live(topic))
+            n = self.live(topic)
+            if n != self._reported[topic]:
+                self._report(topic, n)
 
     def _report(self, topic, n):
-        if n != self._reported[topic]:
-            self._reported[topic] = n
-            if self.on_change is not None:
-                self.on_change(topic, n)
+        self._reported[topic] = n
+        if self.on_change is not None:
+            self.on_change(topic, n)
 
     def live(self, topic):
         with self._lock:
             return self.trackers[topic].live(self.clock())
-
-    def destroy(self):
-        self._stop.set()
-        if threading.current_thread() is not self._thread:
-            self._thread.join(timeout=2.0)
-        try:
-            self.executor.remove_node(self.node)
-            self.executor.shutdown(timeout_sec=0.0)
-            self.node.destroy_node()
-        except Exception:   # noqa: BLE001 - already torn down with the context
-            pass

@@ -46,6 +46,8 @@ import sys
 import time
 
 from builtin_interfaces.msg import Time
+from rclpy.clock import Clock as RclClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -118,13 +120,16 @@ class PlantSimNode(Node):
         # Called with each lockstep instant's stamp before it is published (compose sets the
         # nodes' sim-time clocks here) and after its state is (compose's setpoint trigger).
         self.time_hooks, self.after_state_hooks = [], []
-        self.create_subscription(SternPlaneCommand, 'delta_s_cmd', self._on_command,
-                                 CONTROL_QOS)
         # Two controllers at once (told apart by what they send: auv_depth_control.sources)
-        # are an error: logged within a second, counted in ``command_sources``.
+        # are an error: logged at once, counted in ``command_sources``; a silent one stops
+        # counting after the window (checked every 0.1 s).
         self.command_sources = 0
-        self.source_probe = SourceProbe(self, {'delta_s_cmd': (SternPlaneCommand, CONTROL_QOS)},
-                                        self._command_sources)
+        self.source_probe = SourceProbe(('delta_s_cmd',), self._command_sources)
+        self.create_subscription(SternPlaneCommand, 'delta_s_cmd',
+                                 self.source_probe.callback('delta_s_cmd', self._on_command),
+                                 CONTROL_QOS)
+        self.create_timer(0.1, self.source_probe.check_expired,
+                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.done = False
         if self.sim_mode:
             # Reliable, keep last 100 (not the system default's 10): a recorder behind by up
@@ -162,10 +167,6 @@ class PlantSimNode(Node):
                                     'plane follows whichever spoke last')
         elif n == 1 and self.source_probe.trackers[topic].writers_seen > 1:
             self.get_logger().info(f'one controller on {topic} again')
-
-    def destroy_node(self):
-        self.source_probe.destroy()
-        return super().destroy_node()
 
     @staticmethod
     def _build(values):
