@@ -19,8 +19,11 @@ without the setpoint for reference. Wall time: as plant_sim logs it ("120.00 s s
 wall": from its first state, the start-up handshake included, to the last step); the floors
 measure theirs the same way. Real-time factor = 120 / wall; ratio = RTF / RTF of the floor,
 per round (the two ran next to each other), median over the rounds. CPU per step: user +
-system time of every process of the run (RUSAGE_CHILDREN) / 6001 steps; its ratio is floor /
-project (1 = as cheap as the floor). The recorder's bag is
+system time of every process of the run (RUSAGE_CHILDREN) / 6001 steps, start-up included;
+its ratio is floor / project (1 = as cheap as the floor). Before each run the same run is made
+with one step (sim.duration 0.02 s; ``--no-startup`` skips it): its CPU is the run's start-up
+(interpreter, imports, parameter files, nodes, discovery, shutdown), and CPU per step without
+start-up = (run CPU - start-up CPU) / (6001 - 2) steps, with its own ratio. The recorder's bag is
 checked complete (6001 messages on each lockstep topic, from its closing log line).
 
 In process: one closed-loop step (``DepthPlanePlant.measure`` + ``DualLoopController.update``
@@ -69,9 +72,9 @@ def exe(pkg, name):
     return os.path.join(get_package_prefix(pkg), 'lib', pkg, name)
 
 
-def ros_args(subscribers):
+def ros_args(subscribers, duration=DURATION):
     return ['--ros-args', '--params-file', AUTOPILOT_YAML, '--params-file', LOCKSTEP_YAML,
-            '-p', f'plant_sim:sim.duration:={DURATION}',
+            '-p', f'plant_sim:sim.duration:={duration}',
             '-p', f'plant_sim:sim.wait_for_subscribers:={subscribers}']
 
 
@@ -96,14 +99,14 @@ def _cpu_children():
     return r.ru_utime + r.ru_stime
 
 
-def run_composed(domain, tmp, recorder):
+def run_composed(domain, tmp, recorder, duration=DURATION):
     cmd = [exe('auv_plant_sim', 'compose'), '--nodes', 'plant', 'controller', 'setpoint']
     subs = 1
     if recorder:
         bag = os.path.join(tmp, f'bag_{time.monotonic_ns()}')
         cmd += ['recorder', '--record-args', '-o', bag, '-s', 'mcap', '--use-sim-time']
         subs = 2
-    cmd += ros_args(subs)
+    cmd += ros_args(subs, duration)
     t0 = time.monotonic()
     out = subprocess.run(cmd, env=_env(domain), capture_output=True, text=True, timeout=300)
     proc_wall = time.monotonic() - t0
@@ -113,7 +116,7 @@ def run_composed(domain, tmp, recorder):
         raise RuntimeError(f'compose failed ({out.returncode}):\n{log[-3000:]}')
     res = {'wall_s': float(m.group(1)), 'process_wall_s': proc_wall,
            'held_steps': log.count('stepping with'), 'failsafes': log.count('failsafe:')}
-    if recorder:
+    if recorder and duration == DURATION:
         b = _BAG.search(log)
         counts = dict(re.findall(r'(/[\w/]+): (\d+)', b.group(2))) if b else {}
         res['bag_counts'] = {k: int(v) for k, v in counts.items()}
@@ -122,9 +125,9 @@ def run_composed(domain, tmp, recorder):
     return res
 
 
-def run_separate(domain, tmp):
+def run_separate(domain, tmp, duration=DURATION):
     env = _env(domain)
-    args = ros_args(1)
+    args = ros_args(1, duration)
     logs = {n: open(os.path.join(tmp, f'{n}.log'), 'w+') for n in
             ('setpoint', 'depth_controller', 'plant_sim')}
     procs = [subprocess.Popen([exe('auv_depth_control', n)] + args, env=env, stdout=logs[n],
@@ -150,25 +153,31 @@ def run_separate(domain, tmp):
             'failsafes': text['depth_controller'].count('failsafe:')}
 
 
-def run_floor(domain, *args):
-    out = subprocess.run([sys.executable, FLOOR, *args], env=_env(domain), capture_output=True,
-                         text=True, timeout=300)
+def run_floor(domain, *args, duration=DURATION):
+    out = subprocess.run([sys.executable, FLOOR, *args, '--duration', str(duration)],
+                         env=_env(domain), capture_output=True, text=True, timeout=300)
     if out.returncode != 0:
         raise RuntimeError(f'floor {args} failed:\n{out.stderr[-3000:]}')
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-RUNS = {
-    'composed': lambda d, tmp: run_composed(d, tmp, False),
-    'floor_one_setpoint': lambda d, tmp: run_floor(d, '--layout', 'one', '--setpoint'),
-    'composed_recorder': lambda d, tmp: run_composed(d, tmp, True),
-    'floor_one_recorder': lambda d, tmp: run_floor(d, '--layout', 'one', '--setpoint',
-                                                   '--recorder'),
+RUNS = {   # name: fn(domain, tmp, duration)
+    'composed': lambda d, tmp, s: run_composed(d, tmp, False, s),
+    'floor_one_setpoint': lambda d, tmp, s: run_floor(d, '--layout', 'one', '--setpoint',
+                                                      duration=s),
+    'composed_recorder': lambda d, tmp, s: run_composed(d, tmp, True, s),
+    'floor_one_recorder': lambda d, tmp, s: run_floor(d, '--layout', 'one', '--setpoint',
+                                                      '--recorder', duration=s),
     'separate': run_separate,
-    'floor_split_setpoint': lambda d, tmp: run_floor(d, '--layout', 'split', '--setpoint'),
-    'floor_split': lambda d, tmp: run_floor(d, '--layout', 'split'),
-    'floor_one': lambda d, tmp: run_floor(d, '--layout', 'one'),
+    'floor_split_setpoint': lambda d, tmp, s: run_floor(d, '--layout', 'split', '--setpoint',
+                                                        duration=s),
+    'floor_split': lambda d, tmp, s: run_floor(d, '--layout', 'split', duration=s),
+    'floor_one': lambda d, tmp, s: run_floor(d, '--layout', 'one', duration=s),
 }
+# The start-up run: one lockstep step after t_0 (everything a run does before and after its
+# steps: interpreter, imports, parameter files, nodes, discovery, the handshake, shutdown).
+STARTUP_DURATION = 0.02
+STARTUP_STEPS = 2
 RATIOS = {   # name: (numerator run, denominator run): issue 20's table first
     'composed_vs_floor': ('composed', 'floor_one_setpoint'),
     'composed_recorder_vs_floor_recorder': ('composed_recorder', 'floor_one_recorder'),
@@ -179,25 +188,40 @@ RATIOS = {   # name: (numerator run, denominator run): issue 20's table first
 }
 
 
-def lockstep(rounds, domain, only=None):
+def lockstep(rounds, domain, only=None, startup=True):
     tmp = tempfile.mkdtemp(prefix='bench_ratios_')
     runs = {k: v for k, v in RUNS.items() if not only or k in only}
     per = {k: [] for k in runs}
     for r in range(rounds):
         for name, fn in runs.items():
+            cpu0 = None
+            if startup:   # the same run with one step: its start-up and shutdown CPU
+                cpu = _cpu_children()
+                fn(domain, tmp, STARTUP_DURATION)
+                cpu0 = _cpu_children() - cpu
             load = os.getloadavg()[0]
             cpu = _cpu_children()
-            res = fn(domain, tmp)
-            res['cpu_per_step_us'] = (_cpu_children() - cpu) / STEPS * 1e6   # all processes
+            res = fn(domain, tmp, DURATION)
+            total = _cpu_children() - cpu
+            res['cpu_per_step_us'] = total / STEPS * 1e6   # all processes, start-up included
             res['rtf'] = DURATION / res['wall_s']
             res['load_before'] = load
+            extra = ''
+            if cpu0 is not None:
+                res['startup_cpu_s'] = cpu0
+                res['cpu_per_step_no_startup_us'] = (total - cpu0) / (STEPS - STARTUP_STEPS) * 1e6
+                extra = (f'  without start-up {res["cpu_per_step_no_startup_us"]:6.0f} us '
+                         f'(start-up {cpu0:.2f} s CPU)')
             per[name].append(res)
             print(f'  round {r + 1} {name:22s} wall {res["wall_s"]:6.2f} s  RTF '
-                  f'{res["rtf"]:6.1f}x  CPU/step {res["cpu_per_step_us"]:6.0f} us  '
+                  f'{res["rtf"]:6.1f}x  CPU/step {res["cpu_per_step_us"]:6.0f} us{extra}  '
                   f'(load {load:.2f})', flush=True)
     summary = {k: {'rtf_median': statistics.median(x['rtf'] for x in v),
                    'cpu_per_step_us_median': statistics.median(x['cpu_per_step_us'] for x in v),
                    'wall_median_s': statistics.median(x['wall_s'] for x in v),
+                   'cpu_per_step_no_startup_us_median': _median(
+                       v, 'cpu_per_step_no_startup_us'),
+                   'startup_cpu_s_median': _median(v, 'startup_cpu_s'),
                    'rtf_min': min(x['rtf'] for x in v), 'rtf_max': max(x['rtf'] for x in v),
                    'load_median': statistics.median(x['load_before'] for x in v)}
                for k, v in per.items()}
@@ -209,7 +233,16 @@ def lockstep(rounds, domain, only=None):
         cs = [y['cpu_per_step_us'] / x['cpu_per_step_us'] for x, y in zip(per[a], per[b])]
         ratios[name] = {'median': statistics.median(rs), 'min': min(rs), 'max': max(rs),
                         'cpu_median': statistics.median(cs)}
+        if all('cpu_per_step_no_startup_us' in x for x in per[a] + per[b]):
+            ratios[name]['cpu_no_startup_median'] = statistics.median(
+                y['cpu_per_step_no_startup_us'] / x['cpu_per_step_no_startup_us']
+                for x, y in zip(per[a], per[b]))
     return {'runs': per, 'summary': summary, 'ratios': ratios}
+
+
+def _median(runs, key):
+    vals = [x[key] for x in runs if key in x]
+    return statistics.median(vals) if vals else None
 
 
 def loop_step(rounds):
@@ -258,6 +291,8 @@ def main(argv=None):
     ap.add_argument('--skip-lockstep', action='store_true')
     ap.add_argument('--only', nargs='+', choices=list(RUNS),
                     help='these lockstep runs only (ratios of the pairs among them)')
+    ap.add_argument('--no-startup', action='store_true',
+                    help="skip the one-step runs that measure each run's start-up CPU")
     ap.add_argument('--domain', type=int, default=190 + os.getpid() % 10)
     ap.add_argument('--json')
     a = ap.parse_args(argv)
@@ -267,22 +302,28 @@ def main(argv=None):
     rounds = 1 if a.quick else a.rounds
     if not a.skip_lockstep:
         print(f'lockstep, {DURATION:g} s at 50 Hz, {rounds} rounds:')
-        out['lockstep'] = lockstep(rounds, a.domain, a.only)
+        out['lockstep'] = lockstep(rounds, a.domain, a.only, not a.no_startup)
     out['loop_step'] = loop_step(1 if a.quick else 5)
     out['fuzzy_call'] = fuzzy_call(2 if a.quick else 5, 0.3 if a.quick else 1.0)
     facts['loadavg_1min_after'] = os.getloadavg()[0]
     if 'lockstep' in out:
-        print('\n| run | RTF median | min | max | CPU/step us | wall median s | load |')
-        print('| --- | ---: | ---: | ---: | ---: | ---: | ---: |')
+        def num(v, fmt):
+            return '-' if v is None else format(v, fmt)
+        print('\n| run | RTF median | min | max | CPU/step us (with start-up) | CPU/step us '
+              '(without) | start-up CPU s | wall median s | load |')
+        print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
         for k, s in out['lockstep']['summary'].items():
             print(f'| {k} | {s["rtf_median"]:.1f} | {s["rtf_min"]:.1f} | {s["rtf_max"]:.1f} | '
-                  f'{s["cpu_per_step_us_median"]:.0f} | {s["wall_median_s"]:.2f} | '
+                  f'{s["cpu_per_step_us_median"]:.0f} | '
+                  f'{num(s["cpu_per_step_no_startup_us_median"], ".0f")} | '
+                  f'{num(s["startup_cpu_s_median"], ".2f")} | {s["wall_median_s"]:.2f} | '
                   f'{s["load_median"]:.2f} |')
-        print('\n| ratio (project / floor) | RTF median | min | max | CPU per step median |')
-        print('| --- | ---: | ---: | ---: | ---: |')
+        print('\n| ratio (project / floor) | RTF median | min | max | CPU per step median '
+              '(with start-up) | CPU per step median (without) |')
+        print('| --- | ---: | ---: | ---: | ---: | ---: |')
         for k, s in out['lockstep']['ratios'].items():
             print(f'| {k} | {s["median"]:.3f} | {s["min"]:.3f} | {s["max"]:.3f} | '
-                  f'{s["cpu_median"]:.3f} |')
+                  f'{s["cpu_median"]:.3f} | {num(s.get("cpu_no_startup_median"), ".3f")} |')
         bags = [r.get('bag_complete') for r in out['lockstep']['runs'].get(
             'composed_recorder', [])]
         print(f'\nrecorder bags complete: {bags}')
