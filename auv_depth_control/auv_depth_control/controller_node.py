@@ -76,6 +76,7 @@ from sensor_msgs.msg import JointState
 
 from auv_depth_control.actuator_monitor import ActuatorSupervisor
 from auv_depth_control.autopilot import Autopilot, ERROR, OK, WARN
+from auv_depth_control.cdr import fast_callback
 from auv_depth_control.exceptions import ConfigError, StartupError
 from auv_depth_control.lockstep import LockstepPairing
 from auv_depth_control.parameters.activity import inactive_parameters
@@ -216,14 +217,18 @@ class DepthControllerNode(LifecycleNode):
         ents = [self.cmd_pub, self.state_pub]
         # Before the state's: an executor that takes ready callbacks in creation order then
         # has the fin reading (published just before the state) when the state comes.
+        # Raw subscriptions decoded by cdr.py (rclpy's conversion of each sample to Python
+        # was the largest cost of a lockstep step after the control law): fast_callback.
+        cb, raw = fast_callback(JointState, self._on_joint_state)
         ents.append(self.create_subscription(JointState, p['actuator_monitor.feedback_topic'],
-                                             self._on_joint_state, CONTROL_QOS))
+                                             cb, CONTROL_QOS, raw=raw))
         # Live publishers of the inputs, from the message info of these subscriptions.
         self.source_probe = SourceProbe(('state', 'depth_setpoint'), self._sources_changed)
         name = self.resolve_topic_name('state')
+        cb, raw = fast_callback(DepthPlaneState, self._on_state)
         ents.append(self.create_subscription(
-            DepthPlaneState, 'state', self.source_probe.callback('state', self._on_state),
-            CONTROL_QOS, event_callbacks=(
+            DepthPlaneState, 'state', self.source_probe.callback('state', cb), CONTROL_QOS,
+            raw=raw, event_callbacks=(
                 SubscriptionEventCallbacks(incompatible_qos=lambda e: log.error(
                     incompatible_qos_message(name, e, 'pub'))))))
         self._sp_sub = None
@@ -343,9 +348,10 @@ class DepthControllerNode(LifecycleNode):
             if e.last_policy_kind != QoSPolicyKind.DURABILITY:   # that one: subscribe again
                 self.get_logger().error(incompatible_qos_message(name, e, 'pub'))
 
+        cb, raw = fast_callback(DepthSetpoint, self._on_setpoint)
         self._sp_sub = self.create_subscription(
-            DepthSetpoint, 'depth_setpoint',
-            self.source_probe.callback('depth_setpoint', self._on_setpoint), qos,
+            DepthSetpoint, 'depth_setpoint', self.source_probe.callback('depth_setpoint', cb),
+            qos, raw=raw,
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
         self._entities.append(self._sp_sub)
 

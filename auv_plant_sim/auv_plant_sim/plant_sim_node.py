@@ -53,6 +53,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from auv_depth_control.cdr import fast_callback
 from auv_depth_control.lockstep import LockstepParticipants, ProgressRefused
 from auv_depth_control.parameters.ros import ParameterSet
 from auv_depth_control.runtime import (
@@ -114,6 +115,8 @@ class PlantSimNode(Node):
         self.encoder = FinEncoder(encoder) if encoder.enabled else None
         self.joint_pub = None if self.encoder is None else \
             self.create_publisher(JointState, 'joint_states', CONTROL_QOS)
+        self._joint_msg = None if self.encoder is None else JointState(
+            name=[self.encoder.config.joint_name], position=[0.0], velocity=[0.0])
         self._state_msg = DepthPlaneState()
         self._state_msg.header.frame_id = 'base_link_frd'   # marine convention: FRD body
         self._stamp, self._clock_msg = Time(), Clock()
@@ -125,9 +128,10 @@ class PlantSimNode(Node):
         # counting after the window (checked every 0.1 s).
         self.command_sources = 0
         self.source_probe = SourceProbe(('delta_s_cmd',), self._command_sources)
+        cb, raw = fast_callback(SternPlaneCommand, self._on_command)   # raw, cdr.py decodes
         self.create_subscription(SternPlaneCommand, 'delta_s_cmd',
-                                 self.source_probe.callback('delta_s_cmd', self._on_command),
-                                 CONTROL_QOS)
+                                 self.source_probe.callback('delta_s_cmd', cb), CONTROL_QOS,
+                                 raw=raw)
         self.create_timer(0.1, self.source_probe.check_expired,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.done = False
@@ -187,9 +191,9 @@ class PlantSimNode(Node):
             self.clock_pub.publish(self._clock_msg)
         if self.encoder is not None:
             fin = self.encoder.read(self.plant.t, self.plant.delta_s)
-            js = JointState(name=[self.encoder.config.joint_name], position=[fin.position],
-                            velocity=[fin.velocity])
+            js = self._joint_msg   # one message, refilled in place
             js.header.stamp = stamp
+            js.position[0], js.velocity[0] = fin.position, fin.velocity
             self.joint_pub.publish(js)
         msg = self._state_msg   # one message, refilled: publish() serializes it at once
         msg.header.stamp = stamp
