@@ -160,6 +160,36 @@ def _refuse_anchors(path, text):
                               'files: write the values out')
 
 
+_LOADED = {}   # file text -> document: compose checks the same files for each of its nodes
+
+
+def _load_checked(path, text):
+    """``_refuse_anchors`` + ``yaml.safe_load``, with libyaml's C parser when it is there
+    (several times faster: the start-up of every node parses its files) and once per text
+    in a process; a text the C parser refuses or that has anchors goes the Python way, whose
+    errors and marks the messages report. (hperf: start-up cost.)"""
+    import copy
+
+    import yaml
+    if text in _LOADED:
+        return copy.deepcopy(_LOADED[text])   # the caller may keep (and change) its values
+    fast = getattr(yaml, 'CSafeLoader', None)
+    doc = None
+    if fast is not None:
+        try:
+            if not any(isinstance(ev, yaml.AliasEvent) or getattr(ev, 'anchor', None)
+                       is not None for ev in yaml.parse(text, Loader=fast)):
+                doc = (yaml.load(text, Loader=fast),)
+        except yaml.YAMLError:
+            doc = None
+    if doc is None:
+        _refuse_anchors(path, text)
+        doc = (yaml.safe_load(text),)
+    if len(_LOADED) < 64:
+        _LOADED[text] = copy.deepcopy(doc[0])
+    return doc[0]
+
+
 def check_params_file(path, node, specs):
     """Check the blocks of the ROS parameter file ``path`` that apply to ``node`` against
     ``specs``: raises ConfigError('<path>: <parameter>: <reason>') for an unreadable or
@@ -179,8 +209,7 @@ def check_params_file(path, node, specs):
         raise ConfigError(f'{path}: not a text (UTF-8) file: a ROS parameter file is YAML') \
             from None
     try:
-        _refuse_anchors(path, text)
-        doc = yaml.safe_load(text)
+        doc = _load_checked(path, text)
     except yaml.YAMLError as e:
         mark = getattr(e, 'problem_mark', None)
         where = f' (line {mark.line + 1})' if mark is not None else ''
