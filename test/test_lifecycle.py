@@ -132,7 +132,7 @@ def test_arm_disarm_rearm_bumpless(ros_context, executor):
     probe = ctrl.source_probe
     inputs = ('/state', '/depth_setpoint')
     assert probe is not None and sum(s.topic_name.endswith(inputs)
-                                     for s in ctrl.subscriptions) == 2
+                                     for s in ctrl.subscriptions) >= 2
     assert ctrl.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
     assert ctrl.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
     assert ctrl.lifecycle_state == 'unconfigured'

@@ -233,6 +233,10 @@ class DepthControllerNode(LifecycleNode):
                     incompatible_qos_message(name, e, 'pub'))))))
         self._sp_sub = None
         self._subscribe_setpoint()
+        # The setpoint's writers are counted on a VOLATILE subscription of their own: the
+        # latched history a TRANSIENT_LOCAL one receives would look like a second writer.
+        ents.append(self.source_probe.watch(self, 'depth_setpoint', DepthSetpoint,
+                                            CONTROL_QOS))
         # Each periodic task runs on its timer and, when the executor is late with it (an
         # input flood), from the input callbacks (runtime.Periodic).
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -350,8 +354,7 @@ class DepthControllerNode(LifecycleNode):
 
         cb, raw = fast_callback(DepthSetpoint, self._on_setpoint)
         self._sp_sub = self.create_subscription(
-            DepthSetpoint, 'depth_setpoint', self.source_probe.callback('depth_setpoint', cb),
-            qos, raw=raw,
+            DepthSetpoint, 'depth_setpoint', cb, qos, raw=raw,
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
         self._entities.append(self._sp_sub)
 

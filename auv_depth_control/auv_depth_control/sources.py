@@ -14,11 +14,14 @@ stops counting ``window`` s after its last sample, whatever the graph says.
 ``SourceTracker`` is the pure rule (tested directly); ``SourceProbe`` feeds it from the message
 info of the node's own subscriptions: ``probe.callback(topic, fn)`` is the subscription's
 callback, which offers each sample's sequence number to the topic's tracker, then calls
-``fn(msg)``. So a second writer counts from its first sample, before that sample is used, and
-nothing else is needed per sample: no second subscription, node, executor or thread (an earlier
-probe had all four; its own SingleThreadedExecutor thread woke for every sample and cost more
-CPU than the whole lockstep step). Call ``check_expired()`` from a slow timer: it reports
-writers that went silent (``on_change``).
+``fn(msg)``. So a second writer counts from its first sample, before that sample is used,
+and nothing else is needed per sample: no second node, executor or thread (an earlier probe
+had a node and a SingleThreadedExecutor thread each, which woke for every sample and cost
+more CPU than the whole lockstep step). An input subscribed TRANSIENT_LOCAL gets a VOLATILE
+raw subscription that only counts (``probe.watch``): the history a latched subscription
+receives on matching carries older sequence numbers and would look like a second writer.
+Call ``check_expired()`` from a slow timer: it reports writers that went silent
+(``on_change``).
 
 Both executors pass the message info to it: the SingleThreadedExecutor calls a
 message-and-info callback with ``(msg, info)``, rclpy 7.1.6's EventsExecutor with the one
@@ -73,6 +76,10 @@ class SourceTracker:
         return len(self._streams)
 
 
+def _ignore(_msg):
+    pass
+
+
 _TWO = inspect.Signature([inspect.Parameter(n, inspect.Parameter.POSITIONAL_ONLY)
                           for n in ('msg', 'info')])
 
@@ -120,6 +127,14 @@ class SourceProbe:
             if n != self._reported[topic]:
                 self._report(topic, n)
         return _InfoCallback(offer, fn)
+
+    def watch(self, node, topic, msg_type, qos):
+        """A raw subscription of ``node`` that only counts ``topic``'s writers (for an input
+        whose own subscription is TRANSIENT_LOCAL: the history it receives on matching
+        comes with older sequence numbers and would look like another writer; ``qos`` must
+        be VOLATILE). Returns it (destroy it with the node's others)."""
+        return node.create_subscription(msg_type, topic, self.callback(topic, _ignore), qos,
+                                        raw=True)
 
     def check_expired(self):
         """Report the topics whose writers went silent (call it from a slow timer)."""
