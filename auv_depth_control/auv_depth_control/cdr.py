@@ -14,8 +14,9 @@ messages), and the same ``_check_fields`` setting.
 
 The wire format is plain CDR (XCDR1, the encoding ROS 2's rmw implementations use): a 4-byte
 encapsulation header (0x00 0x01: little endian), then the fields in order, each primitive
-aligned to its size (at most 8) from the end of the header, a string as a uint32 length (with its terminating NUL) and the bytes, a sequence as a uint32 count and the
-elements. Any other encapsulation (big endian, XCDR2, parameter lists) is handed to
+aligned to its size (at most 8) from the end of the header, a string as a uint32 length
+(with its terminating NUL) and the bytes, a sequence as a uint32 count and the elements. Any
+other encapsulation (big endian, XCDR2, parameter lists) is handed to
 ``deserialize_message``, so is a message type with a field kind this module does not read
 (fixed-size arrays, wide strings, char, byte): ``decoder`` returns None for those and the
 caller subscribes typed. ``AUV_FAST_CDR=0`` in the environment turns the fast path off.
