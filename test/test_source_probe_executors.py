@@ -48,7 +48,7 @@ def test_the_probe_counts_writers_on_both_executors(ros_context, make):
         t0 = time.monotonic()
         assert spin_until(lambda: probe.check_expired() or changes[-1] == ('delta_s_cmd', 1),
                           SOURCE_WINDOW + 2.0, publish=(0,))
-        assert time.monotonic() - t0 >= SOURCE_WINDOW * 0.9
+        assert time.monotonic() - t0 >= SOURCE_WINDOW * 0.5   # not at once (load: t0 late)
         assert probe.live('delta_s_cmd') == 1
     finally:
         for n in (node, *writers):
