@@ -76,6 +76,7 @@ from sensor_msgs.msg import JointState
 
 from auv_depth_control.actuator_monitor import ActuatorSupervisor
 from auv_depth_control.autopilot import Autopilot, ERROR, OK, WARN
+from auv_depth_control.cdr import fast_callback
 from auv_depth_control.exceptions import ConfigError, StartupError
 from auv_depth_control.lockstep import LockstepPairing
 from auv_depth_control.parameters.activity import inactive_parameters
@@ -216,16 +217,27 @@ class DepthControllerNode(LifecycleNode):
         ents = [self.cmd_pub, self.state_pub]
         # Before the state's: an executor that takes ready callbacks in creation order then
         # has the fin reading (published just before the state) when the state comes.
+        # Raw subscriptions decoded by cdr.py (rclpy's conversion of each sample to Python
+        # was the largest cost of a lockstep step after the control law): fast_callback.
+        cb, raw = fast_callback(JointState, self._on_joint_state)
         ents.append(self.create_subscription(JointState, p['actuator_monitor.feedback_topic'],
-                                             self._on_joint_state, CONTROL_QOS))
+                                             cb, CONTROL_QOS, raw=raw))
+        # Live publishers of the inputs, from the message info of these subscriptions.
+        self.source_probe = SourceProbe(('state', 'depth_setpoint'), self._sources_changed)
         name = self.resolve_topic_name('state')
+        cb, raw = fast_callback(DepthPlaneState, self._on_state)
         ents.append(self.create_subscription(
-            DepthPlaneState, 'state', self._on_state, CONTROL_QOS, event_callbacks=(
+            DepthPlaneState, 'state', self.source_probe.callback('state', cb), CONTROL_QOS,
+            raw=raw, event_callbacks=(
                 SubscriptionEventCallbacks(incompatible_qos=lambda e: log.error(
                     incompatible_qos_message(name, e, 'pub'))))))
         self._sp_sub = None
         self._sp_retired = []   # replaced setpoint subscriptions, destroyed at the next check
         self._subscribe_setpoint()
+        # The setpoint's writers are counted on a VOLATILE subscription of their own: the
+        # latched history a TRANSIENT_LOCAL one receives would look like a second writer.
+        ents.append(self.source_probe.watch(self, 'depth_setpoint', DepthSetpoint,
+                                            CONTROL_QOS))
         # Each periodic task runs on its timer and, when the executor is late with it (an
         # input flood), from the input callbacks (runtime.Periodic).
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -240,11 +252,6 @@ class DepthControllerNode(LifecycleNode):
         ents.append(self.create_timer(graph.period, graph.from_timer, clock=steady))
         self.periodic = (loop, self._diag, graph)
         self.sources = {'state': 0, 'depth_setpoint': 0}
-        # Its own node and thread (sources.py): stopped and destroyed by cleanup.
-        self.source_probe = SourceProbe(
-            self, {'state': (DepthPlaneState, CONTROL_QOS),
-                   'depth_setpoint': (DepthSetpoint, CONTROL_QOS)}, self._sources_changed)
-        ents.append(self.source_probe)
         self._entities = ents + self._entities
         self.lifecycle_state = 'inactive'
         log.info(f'configured: mode {cfg.mode}, {p["rate_hz"]} Hz, trigger {p["trigger"]}; '
@@ -267,9 +274,7 @@ class DepthControllerNode(LifecycleNode):
         self.armed = False
         for e in self._entities:
             kind = type(e).__name__
-            if isinstance(e, SourceProbe):
-                e.destroy()   # its thread stopped, its node destroyed
-            elif kind == 'Timer':
+            if kind == 'Timer':
                 self.destroy_timer(e)
             elif kind == 'Subscription':
                 self.destroy_subscription(e)
@@ -361,13 +366,15 @@ class DepthControllerNode(LifecycleNode):
             if token is self._sp_token:   # the current subscription, not a retired one
                 self._on_setpoint(msg)
 
+        cb, raw = fast_callback(DepthSetpoint, on_setpoint)
         self._sp_sub = self.create_subscription(
-            DepthSetpoint, 'depth_setpoint', on_setpoint, qos,
+            DepthSetpoint, 'depth_setpoint', cb, qos, raw=raw,
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
         self._entities.append(self._sp_sub)
 
     def _check_sources(self):
         self._subscribe_setpoint()
+        self.source_probe.check_expired()   # a writer gone silent: reported
         for topic in self.sources:   # reported only: a dead endpoint stays ~20 s in the graph
             self.sources[topic] = self.count_publishers(topic)
 
@@ -392,11 +399,6 @@ class DepthControllerNode(LifecycleNode):
         n = self.live_sources(topic)
         return f'{n} live publishers on {topic} (one source expected)' if n > 1 else ''
 
-    def destroy_node(self):
-        if self.source_probe is not None:   # destroyed while configured
-            self.source_probe.destroy()
-            self.source_probe = None
-        return super().destroy_node()
 
     def _poll(self):
         for task in self.periodic:

@@ -46,11 +46,14 @@ import sys
 import time
 
 from builtin_interfaces.msg import Time
+from rclpy.clock import Clock as RclClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from auv_depth_control.cdr import fast_callback
 from auv_depth_control.lockstep import LockstepParticipants, ProgressRefused
 from auv_depth_control.parameters.ros import ParameterSet
 from auv_depth_control.runtime import (
@@ -112,19 +115,25 @@ class PlantSimNode(Node):
         self.encoder = FinEncoder(encoder) if encoder.enabled else None
         self.joint_pub = None if self.encoder is None else \
             self.create_publisher(JointState, 'joint_states', CONTROL_QOS)
+        self._joint_msg = None if self.encoder is None else JointState(
+            name=[self.encoder.config.joint_name], position=[0.0], velocity=[0.0])
         self._state_msg = DepthPlaneState()
         self._state_msg.header.frame_id = 'base_link_frd'   # marine convention: FRD body
         self._stamp, self._clock_msg = Time(), Clock()
         # Called with each lockstep instant's stamp before it is published (compose sets the
         # nodes' sim-time clocks here) and after its state is (compose's setpoint trigger).
         self.time_hooks, self.after_state_hooks = [], []
-        self.create_subscription(SternPlaneCommand, 'delta_s_cmd', self._on_command,
-                                 CONTROL_QOS)
         # Two controllers at once (told apart by what they send: auv_depth_control.sources)
-        # are an error: logged within a second, counted in ``command_sources``.
+        # are an error: logged at once, counted in ``command_sources``; a silent one stops
+        # counting after the window (checked every 0.1 s).
         self.command_sources = 0
-        self.source_probe = SourceProbe(self, {'delta_s_cmd': (SternPlaneCommand, CONTROL_QOS)},
-                                        self._command_sources)
+        self.source_probe = SourceProbe(('delta_s_cmd',), self._command_sources)
+        cb, raw = fast_callback(SternPlaneCommand, self._on_command)   # raw, cdr.py decodes
+        self.create_subscription(SternPlaneCommand, 'delta_s_cmd',
+                                 self.source_probe.callback('delta_s_cmd', cb), CONTROL_QOS,
+                                 raw=raw)
+        self.create_timer(0.1, self.source_probe.check_expired,
+                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.done = False
         if self.sim_mode:
             # Reliable, keep last 100 (not the system default's 10): a recorder behind by up
@@ -163,10 +172,6 @@ class PlantSimNode(Node):
         elif n == 1 and self.source_probe.trackers[topic].writers_seen > 1:
             self.get_logger().info(f'one controller on {topic} again')
 
-    def destroy_node(self):
-        self.source_probe.destroy()
-        return super().destroy_node()
-
     @staticmethod
     def _build(values):
         return plant_from_params(values)
@@ -186,9 +191,9 @@ class PlantSimNode(Node):
             self.clock_pub.publish(self._clock_msg)
         if self.encoder is not None:
             fin = self.encoder.read(self.plant.t, self.plant.delta_s)
-            js = JointState(name=[self.encoder.config.joint_name], position=[fin.position],
-                            velocity=[fin.velocity])
+            js = self._joint_msg   # one message, refilled in place
             js.header.stamp = stamp
+            js.position[0], js.velocity[0] = fin.position, fin.velocity
             self.joint_pub.publish(js)
         msg = self._state_msg   # one message, refilled: publish() serializes it at once
         msg.header.stamp = stamp
