@@ -327,8 +327,19 @@ class DepthControllerNode(LifecycleNode):
         configuration (parameters.activity): accepted, but inactive."""
         off = inactive_parameters(self.params.values)
         if off and off != self._inactive:
-            self.get_logger().warn('inactive in this configuration: ' + '; '.join(
-                f'{k} ({r})' for k, r in sorted(off.items())))
+            # WARN for what was set away from its default and does nothing (a setting the
+            # user believes in force); the ones left at their defaults are normal (the fuzzy
+            # sets in pid mode ...): one INFO line that says how to list them.
+            default = {spec.name: spec.default for spec in NODE_PARAMS}
+            changed = {k: r for k, r in off.items()
+                       if self.params.values.get(k) != default.get(k)}
+            if changed:
+                self.get_logger().warn('set but inactive in this configuration: ' + '; '.join(
+                    f'{k} ({r})' for k, r in sorted(changed.items())))
+            if len(off) > len(changed):
+                self.get_logger().info(
+                    f'{len(off) - len(changed)} parameters at their defaults are inactive in '
+                    'this configuration (docs/parameters_activity.md)')
         self._inactive = off
 
     # -- inputs ----------------------------------------------------------------------------
