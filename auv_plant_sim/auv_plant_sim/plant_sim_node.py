@@ -93,6 +93,7 @@ class PlantSimNode(Node):
         rate = p['sim.publish_rate_hz'] if self.sim_mode else p['sim.rate_hz']
         self.substeps = max(1, int(round(rate / p['sim.publish_rate_hz'])))
         model, actuator, disturbance, noise, x0 = self.params.built
+        self._measured = None   # (plant, t, measurement) last published
         self.plant = plant_for(model, self.period / self.substeps, actuator, disturbance,
                                      noise, x0)
         self.duration = p['sim.duration']
@@ -177,7 +178,14 @@ class PlantSimNode(Node):
         return self.get_clock().now().to_msg()
 
     def _publish(self):
-        m = self.plant.measure()
+        # One sensor sample per instant: a re-sent state (lockstep: no answer in time, or t_0
+        # offered again at the start) repeats the measurement of its stamp; measuring again
+        # would draw new noise, and every later sample would differ from ``simulate``'s.
+        t = self.plant.t
+        if self._measured is None or self._measured[0] is not self.plant or \
+                self._measured[1] != t:
+            self._measured = (self.plant, t, self.plant.measure())
+        m = self._measured[2]
         stamp = self._now_stamp()
         if self.sim_mode:
             for hook in self.time_hooks:   # compose: the nodes' sim-time clocks, in process
