@@ -14,7 +14,9 @@ Two detectors, each with a health level (OK / WARN / ERROR), a reason and a de-r
   - a fin that moves, but slower than predicted, for ``evidence_time`` s of such samples:
     rate-limited (its speed does not grow with the distance to go; the estimate is the 90th
     percentile of its speed) or laggier (its speed is a fixed fraction of the distance to go;
-    the effective lag, lag plus transport delay, is fitted on a grid).
+    the effective lag, lag plus transport delay, is fitted on a grid), or both (a slow fin
+    behind a servo delay: when the lag explains the samples better, a rate limit is found
+    too if the two together fit at least three times better).
   De-rating: the controller's ``delta_rate_limit`` := the observed rate and the outer loop's
   gains x (observed / configured rate) ** ``outer_gain_exponent``; the inner loop's gains x
   (tau_0 + T) / (tau + T) for an effective lag tau (T = ``lag_reference_time``);
@@ -319,17 +321,21 @@ class FinFeedbackMonitor:
             return
         if moving.sum() * self.dt < cfg.evidence_time:
             return
-        # Two explanations of the same samples, each fitted on a grid: a fin rate-limited
-        # below the configuration (lag as configured) or a laggier fin (lag plus delay).
+        # Three explanations of the same samples, fitted on a grid of (lag, rate) whose first
+        # point is the configured fin: a fin rate-limited below the configuration (lag as
+        # configured), a laggier fin (lag plus transport delay; rate as configured), or both
+        # (a slow fin behind a servo delay). Fitted apart only, that case showed the lag
+        # first and the rate seconds later, once the loop had started to limit-cycle.
         R0 = self.rate_limit
         rates = [R0 * f for f in _RATE_GRID] if R0 > 0.0 else list(_RATE_ABS)
-        cost_rate, best_rate = min(
-            (float(np.mean((self._predict(tt, c, m, n, tau0, rate=r) - m1)[behind] ** 2)), r)
-            for r in rates)
-        cost_lag, best_tau = min(
-            (float(np.mean((self._predict(tt, c, m, n, tau) - m1)[behind] ** 2)), tau)
-            for tau in ((f * tau0 if tau0 > 0.0 else (f - 1.0) * HORIZON / 4.0)
-                        for f in _LAG_GRID))
+        taus = [f * tau0 if tau0 > 0.0 else (f - 1.0) * HORIZON / 4.0 for f in _LAG_GRID]
+        cost = np.array([[float(np.mean((self._predict(tt, c, m, n, tau, rate=r) - m1)[behind]
+                                        ** 2)) for r in rates] for tau in taus])
+        jr = int(np.argmin(cost[0]))          # rate only
+        il = int(np.argmin(cost[:, 0]))       # lag only
+        cost_rate, best_rate = cost[0, jr], rates[jr]
+        cost_lag, best_tau = cost[il, 0], taus[il]
+        ib, jb = np.unravel_index(int(np.argmin(cost)), cost.shape)
         # Hysteresis between the two: the explanation in force is kept unless the other fits
         # at least twice as well; a first lag finding needs a clearly better fit (1 / 0.7).
         held = 'rate' if 'rate' in self._entries else 'lag' if 'lag' in self._entries else ''
@@ -339,12 +345,18 @@ class FinFeedbackMonitor:
             rate_wins = not cost_lag < 0.5 * cost_rate
         else:
             rate_wins = not cost_lag < 0.7 * cost_rate
-        if rate_wins:
+        # A lag that wins: also a rate limit when the two together fit at least three times
+        # better than the lag alone (never the other way: the prediction's lag is not the
+        # plant's, and a lag added to a rate limit always fits a little better).
+        both = not rate_wins and jb > 0 and cost[ib, jb] < cost_lag / 3.0
+        if rate_wins or both:
             s = speed[moving]
             # The speed it holds while behind: the upper quartile (encoder noise lifts the top).
             est = float(np.percentile(s, 75)) if s.size else best_rate
             self._report(t, 'rate', min(est, R0) if R0 > 0.0 else est)
-        else:
+        if both:
+            self._report(t, 'lag', taus[ib])
+        elif not rate_wins:
             self._report(t, 'lag', best_tau)
 
     def _report(self, t, kind, est):
@@ -391,8 +403,6 @@ class FinFeedbackMonitor:
                     self._entries.pop(k, None)
         self._entries[kind] = d
         self._entry_t.setdefault(kind, t)
-        # A rate limit and a lag are two explanations of the same samples: the newer wins.
-        self._entries.pop({'rate': 'lag', 'lag': 'rate'}.get(kind, ''), None)
         self._set(Finding(ERROR if bad else WARN, reason, d, kind, since, est))
 
     def _set(self, finding):

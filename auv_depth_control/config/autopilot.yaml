@@ -237,9 +237,8 @@
     # setpoints are clamped to at most this, m
     setpoint.max_depth: 100.0
     # watch the stern plane (fin feedback when present, the limit-cycle detector) and de-rate the
-    # loop on a finding (off by default: a lockstep run with it on can differ from simulate,
-    # docs/actuator.md)
-    actuator_monitor.enabled: false
+    # loop on a finding (docs/actuator.md)
+    actuator_monitor.enabled: true
     # use the measured fin angle (sensor_msgs/JointState) when it arrives: anti-windup on the real
     # angle and the fin checks
     actuator_monitor.feedback: true

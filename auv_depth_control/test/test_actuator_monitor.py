@@ -127,6 +127,30 @@ def test_laggier_fin_is_found_as_lag(tau, delay):
     assert mon.derating.inner_scale < 1.0 and math.isinf(mon.derating.rate_limit)
 
 
+@pytest.mark.parametrize('real,delay', [(0.2, 0.08), (0.2, 0.04), (0.3, 0.08)])
+def test_slower_fin_behind_a_delay_is_found_as_rate_at_once(real, delay):
+    """A slow fin behind a servo delay up to 80 ms (the issue-17 case: 0.2 rad/s, 80 ms): the
+    rate limit is found within 10 % (a lag alone, which the separate fits found first, does
+    not stop the loop's limit cycle). Known limit: behind a 0.16 s delay the lag explains
+    the samples and the rate is not found (docs/actuator.md)."""
+    c = commands(30.0)
+    mon, changes = run_monitor(c, fin(c, rate=real, delay=delay, noise=0.002))
+    assert changes, changes
+    t0 = changes[0][0]
+    assert t0 < 10.0
+    assert mon.derating.rate_limit == pytest.approx(real, rel=0.1)
+    assert mon.derating.outer_scale < 1.0
+
+
+def test_slower_fin_alone_gets_no_lag_derating():
+    """A fin only rate-limited: the rate, and no inner de-rating (the prediction's lag is
+    not the plant's; a lag added to the rate limit would always fit a little better)."""
+    c = commands(60.0)
+    mon, _ = run_monitor(c, fin(c, rate=0.2, noise=0.002))
+    assert mon.derating.rate_limit == pytest.approx(0.2, rel=0.1)
+    assert mon.derating.inner_scale == 1.0
+
+
 def test_more_limited_fin_is_found_with_its_limit():
     """A fin that stops at 0.25 rad while the command goes to 0.35: 'limit' ~0.25 rad."""
     c = commands(60.0, amp=0.38)

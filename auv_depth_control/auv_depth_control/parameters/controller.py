@@ -233,9 +233,9 @@ CONTROLLER_PARAMS = (
               0.1, 12000.0),
     # Actuator awareness (auv_depth_control/actuator_monitor.py): fin feedback and the
     # limit-cycle detector, reported in /diagnostics, answered by de-rating the loop.
-    ParamSpec('actuator_monitor.enabled', False, 'watch the stern plane (fin feedback when '
-              'present, the limit-cycle detector) and de-rate the loop on a finding (off by '
-              'default: a lockstep run with it on can differ from simulate, docs/actuator.md)'),
+    ParamSpec('actuator_monitor.enabled', True, 'watch the stern plane (fin feedback when '
+              'present, the limit-cycle detector) and de-rate the loop on a finding '
+              '(docs/actuator.md)'),
     ParamSpec('actuator_monitor.feedback', True, 'use the measured fin angle '
               '(sensor_msgs/JointState) when it arrives: anti-windup on the real angle and the '
               'fin checks'),
