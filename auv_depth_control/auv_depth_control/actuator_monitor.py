@@ -14,9 +14,9 @@ Two detectors, each with a health level (OK / WARN / ERROR), a reason and a de-r
   - a fin that moves, but slower than predicted, for ``evidence_time`` s of such samples:
     rate-limited (its speed does not grow with the distance to go; the estimate is the 90th
     percentile of its speed) or laggier (its speed is a fixed fraction of the distance to go;
-    the effective lag, lag plus transport delay, is fitted on a grid), or both (a slow fin
-    behind a servo delay: when the lag explains the samples better, a rate limit is found
-    too if the two together fit at least three times better).
+    the effective lag, lag plus transport delay, is fitted on a grid; a lag that fits better
+    is still taken for a rate limit when a rate limit with a lag fits three times better
+    than the lag alone: a rate-limited fin, or a slow one behind a servo delay).
   De-rating: the controller's ``delta_rate_limit`` := the observed rate and the outer loop's
   gains x (observed / configured rate) ** ``outer_gain_exponent``; the inner loop's gains x
   (tau_0 + T) / (tau + T) for an effective lag tau (T = ``lag_reference_time``);
@@ -336,27 +336,30 @@ class FinFeedbackMonitor:
         cost_rate, best_rate = cost[0, jr], rates[jr]
         cost_lag, best_tau = cost[il, 0], taus[il]
         ib, jb = np.unravel_index(int(np.argmin(cost)), cost.shape)
-        # Hysteresis between the two: the explanation in force is kept unless the other fits
-        # at least twice as well; a first lag finding needs a clearly better fit (1 / 0.7).
+        # Hysteresis between the two: a rate limit in force is kept unless the lag fits at
+        # least twice as well; a lag in force gives way as soon as the rate fits better; a
+        # first lag finding needs a clearly better fit (1 / 0.7).
         held = 'rate' if 'rate' in self._entries else 'lag' if 'lag' in self._entries else ''
         if held == 'lag':
-            rate_wins = cost_rate < 0.5 * cost_lag
+            # Easy back to the rate (the lag's answer is the harmful one on a slow fin).
+            rate_wins = cost_rate < cost_lag
         elif held == 'rate':
             rate_wins = not cost_lag < 0.5 * cost_rate
         else:
             rate_wins = not cost_lag < 0.7 * cost_rate
-        # A lag that wins: also a rate limit when the two together fit at least three times
-        # better than the lag alone (never the other way: the prediction's lag is not the
-        # plant's, and a lag added to a rate limit always fits a little better).
-        both = not rate_wins and jb > 0 and cost[ib, jb] < cost_lag / 3.0
-        if rate_wins or both:
+        # A lag that wins is a rate limit after all when a rate limit with a lag fits at least
+        # three times better than the lag alone: on a rate-limited fin the lag alone often
+        # fits better (the prediction rate-limits the lagged angle, the servo its input), and
+        # the lag's answer (lower inner gains) makes that loop limit-cycle (REMUS at 2 m/s,
+        # 0.2 rad/s fin: 7 m). The rate's answer alone also holds a slow fin behind a delay.
+        if not rate_wins and jb > 0 and cost[ib, jb] < cost_lag / 3.0:
+            rate_wins = True
+        if rate_wins:
             s = speed[moving]
             # The speed it holds while behind: the upper quartile (encoder noise lifts the top).
             est = float(np.percentile(s, 75)) if s.size else best_rate
             self._report(t, 'rate', min(est, R0) if R0 > 0.0 else est)
-        if both:
-            self._report(t, 'lag', taus[ib])
-        elif not rate_wins:
+        else:
             self._report(t, 'lag', best_tau)
 
     def _report(self, t, kind, est):
@@ -403,6 +406,8 @@ class FinFeedbackMonitor:
                     self._entries.pop(k, None)
         self._entries[kind] = d
         self._entry_t.setdefault(kind, t)
+        # A rate limit and a lag are two explanations of the same samples: the newer wins.
+        self._entries.pop({'rate': 'lag', 'lag': 'rate'}.get(kind, ''), None)
         self._set(Finding(ERROR if bad else WARN, reason, d, kind, since, est))
 
     def _set(self, finding):

@@ -140,11 +140,12 @@ def test_slower_fin_behind_a_delay_is_found_as_rate_at_once(real, delay):
     assert t0 < 10.0
     assert mon.derating.rate_limit == pytest.approx(real, rel=0.1)
     assert mon.derating.outer_scale < 1.0
+    assert mon.finding.kind == 'rate' and mon.derating.inner_scale == 1.0
 
 
 def test_slower_fin_alone_gets_no_lag_derating():
-    """A fin only rate-limited: the rate, and no inner de-rating (the prediction's lag is
-    not the plant's; a lag added to the rate limit would always fit a little better)."""
+    """A fin only rate-limited: the rate, and no inner de-rating (on the REMUS at 2 m/s a
+    lag de-rating of a 0.2 rad/s fin made the loop limit-cycle by 7 m)."""
     c = commands(60.0)
     mon, _ = run_monitor(c, fin(c, rate=0.2, noise=0.002))
     assert mon.derating.rate_limit == pytest.approx(0.2, rel=0.1)
