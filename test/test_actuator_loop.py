@@ -8,6 +8,8 @@ Families:
   feedback the slower fin is found in the first 2 s of the step and the loop holds (true
   depth peak-to-peak <= 3 cm over the last 60 s, overshoot <= 2 %); without the monitor it
   limit-cycles by metres.
+- a slow fin in a hold (2 m/s): found as the rate, not as a lag (whose answer, lower inner
+  gains, let the loop limit-cycle by 7 m).
 - latency: an 80 ms transport delay of the command at 2.5 m/s: found as a laggier fin, the
   inner gains de-rated, the hold of the last 60 s of 300 within 3 cm (2.1 cm measured; 3.1
   cm over 180-240 s: a thin margin; 0.38 m without the monitor).
@@ -16,8 +18,9 @@ Families:
 import pytest
 from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML
 
-from auv_plant_sim.studies import actuator_study
+from auv_plant_sim.studies import acceptance_report, actuator_study, envelope_remus
 from auv_plant_sim.studies import simulate as sim
+from auv_plant_sim.studies.acceptance import peak_to_peak
 
 BASE = ('plant_sim:model.preset:=remus100', 'plant_sim:noise.depth_std:=0.02',
         'plant_sim:fin_feedback.noise_std:=0.002', 'plant_sim:fin_feedback.resolution:=0.001',
@@ -57,3 +60,15 @@ def test_command_delay_found_as_lag_and_held():
     kinds = [d[1] for d in info['monitor']['detections']]
     assert kinds and kinds[0] == 'lag', info['monitor']
     assert m['depth_peak_to_peak_last'] <= 0.03, m
+
+
+def test_slower_fin_in_a_hold_is_found_as_rate_not_lag():
+    """The envelope's hold at 10 m, 2.0 m/s, 0.2 rad/s fin (no encoder noise): on its small
+    noise-driven moves the fin first fits a lag; the monitor must still answer with the rate
+    (the lag's inner de-rating made this hold limit-cycle by 7 m)."""
+    job = acceptance_report.envelope_jobs('vehicle pid', ('remus100',))[
+        ('remus100', 2.0, 0.2, 0.0, 'hold')]
+    s, mon = envelope_remus.run_case(job)
+    assert mon['detections'] and mon['detections'][0][1] == 'rate', mon
+    assert 'inner' not in mon['derating'], mon
+    assert peak_to_peak(s['t'], s['depth_true']) <= 0.03

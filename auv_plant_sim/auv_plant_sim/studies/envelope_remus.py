@@ -23,10 +23,11 @@ from auv_depth_control.parameters.schema import check_value
 from auv_plant_sim.studies import acceptance_report as ar
 from auv_plant_sim.studies.simulate import NODES, simulate
 
-__all__ = ['run', 'main']
+__all__ = ['run_case', 'run', 'main']
 
 
-def _run(job):
+def run_case(job):
+    """One envelope job: (the series the criteria need, the monitor's info)."""
     files, ov = job
     values = copy.deepcopy(ar._base_values(files))
     for node, params in ov.items():
@@ -58,7 +59,7 @@ def run(speeds, rates, delays, modes, cases, overrides=None, progress=sys.stderr
                 (k[4].startswith('wave') or (k[2] in rates and k[3] in delays))}
         runs, mons = {}, {}
         for key, job in jobs.items():
-            runs[key], mons[key] = _run(job)
+            runs[key], mons[key] = run_case(job)
             n_runs += 1
             if progress is not None:
                 print(f'envelope_remus: {c} {key} done ({time.monotonic() - t0:.0f} s)',
