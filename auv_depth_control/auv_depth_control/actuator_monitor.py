@@ -14,7 +14,9 @@ Two detectors, each with a health level (OK / WARN / ERROR), a reason and a de-r
   - a fin that moves, but slower than predicted, for ``evidence_time`` s of such samples:
     rate-limited (its speed does not grow with the distance to go; the estimate is the 90th
     percentile of its speed) or laggier (its speed is a fixed fraction of the distance to go;
-    the effective lag, lag plus transport delay, is fitted on a grid).
+    the effective lag, lag plus transport delay, is fitted on a grid; a lag that fits better
+    is still taken for a rate limit when a rate limit with a lag fits three times better
+    than the lag alone: a rate-limited fin, or a slow one behind a servo delay).
   De-rating: the controller's ``delta_rate_limit`` := the observed rate and the outer loop's
   gains x (observed / configured rate) ** ``outer_gain_exponent``; the inner loop's gains x
   (tau_0 + T) / (tau + T) for an effective lag tau (T = ``lag_reference_time``);
@@ -319,26 +321,39 @@ class FinFeedbackMonitor:
             return
         if moving.sum() * self.dt < cfg.evidence_time:
             return
-        # Two explanations of the same samples, each fitted on a grid: a fin rate-limited
-        # below the configuration (lag as configured) or a laggier fin (lag plus delay).
+        # Three explanations of the same samples, fitted on a grid of (lag, rate) whose first
+        # point is the configured fin: a fin rate-limited below the configuration (lag as
+        # configured), a laggier fin (lag plus transport delay; rate as configured), or both
+        # (a slow fin behind a servo delay). Fitted apart only, that case showed the lag
+        # first and the rate seconds later, once the loop had started to limit-cycle.
         R0 = self.rate_limit
         rates = [R0 * f for f in _RATE_GRID] if R0 > 0.0 else list(_RATE_ABS)
-        cost_rate, best_rate = min(
-            (float(np.mean((self._predict(tt, c, m, n, tau0, rate=r) - m1)[behind] ** 2)), r)
-            for r in rates)
-        cost_lag, best_tau = min(
-            (float(np.mean((self._predict(tt, c, m, n, tau) - m1)[behind] ** 2)), tau)
-            for tau in ((f * tau0 if tau0 > 0.0 else (f - 1.0) * HORIZON / 4.0)
-                        for f in _LAG_GRID))
-        # Hysteresis between the two: the explanation in force is kept unless the other fits
-        # at least twice as well; a first lag finding needs a clearly better fit (1 / 0.7).
+        taus = [f * tau0 if tau0 > 0.0 else (f - 1.0) * HORIZON / 4.0 for f in _LAG_GRID]
+        cost = np.array([[float(np.mean((self._predict(tt, c, m, n, tau, rate=r) - m1)[behind]
+                                        ** 2)) for r in rates] for tau in taus])
+        jr = int(np.argmin(cost[0]))          # rate only
+        il = int(np.argmin(cost[:, 0]))       # lag only
+        cost_rate, best_rate = cost[0, jr], rates[jr]
+        cost_lag, best_tau = cost[il, 0], taus[il]
+        ib, jb = np.unravel_index(int(np.argmin(cost)), cost.shape)
+        # Hysteresis between the two: a rate limit in force is kept unless the lag fits at
+        # least twice as well; a lag in force gives way as soon as the rate fits better; a
+        # first lag finding needs a clearly better fit (1 / 0.7).
         held = 'rate' if 'rate' in self._entries else 'lag' if 'lag' in self._entries else ''
         if held == 'lag':
-            rate_wins = cost_rate < 0.5 * cost_lag
+            # Easy back to the rate (the lag's answer is the harmful one on a slow fin).
+            rate_wins = cost_rate < cost_lag
         elif held == 'rate':
             rate_wins = not cost_lag < 0.5 * cost_rate
         else:
             rate_wins = not cost_lag < 0.7 * cost_rate
+        # A lag that wins is a rate limit after all when a rate limit with a lag fits at least
+        # three times better than the lag alone: on a rate-limited fin the lag alone often
+        # fits better (the prediction rate-limits the lagged angle, the servo its input), and
+        # the lag's answer (lower inner gains) makes that loop limit-cycle (REMUS at 2 m/s,
+        # 0.2 rad/s fin: 7 m). The rate's answer alone also holds a slow fin behind a delay.
+        if not rate_wins and jb > 0 and cost[ib, jb] < cost_lag / 3.0:
+            rate_wins = True
         if rate_wins:
             s = speed[moving]
             # The speed it holds while behind: the upper quartile (encoder noise lifts the top).
