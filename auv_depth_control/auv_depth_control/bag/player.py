@@ -16,7 +16,8 @@ message, and at HZ (default 40) in between; the bag's own ``/clock`` topic is th
 end the player waits up to ``--ack-timeout`` (5 s) until reliable subscribers acknowledged
 everything, so that no sample still being repaired is lost when the process exits.
 A sqlite3 bag without metadata.yaml (killed recorder) plays from its .db3; a killed MCAP bag
-needs ``--reindex`` first.
+needs ``--reindex`` first. A damaged MCAP chunk is not played: the player (and ``--info``)
+names the messages it loses (topic, count, bag time range) on stderr.
 """
 
 import sys
@@ -34,6 +35,7 @@ from auv_depth_control import cli
 from auv_depth_control.bag.definitions import message_class
 from auv_depth_control.bag.storage import (
     bag_summary,
+    lost_data,
     open_reader,
     qos_from_rosbags,
     reindex,
@@ -75,6 +77,8 @@ class BagPlayer(Node):
         self._stop = threading.Event()
         self._pubs = {}          # bag topic -> publisher
         with open_reader(bag) as r:
+            for lost in lost_data(r):
+                self.get_logger().error(f'{bag}: {lost}')
             conns = [c for c in r.connections
                      if (topics is None or c.topic in topics)
                      and not (clock_hz > 0.0 and c.topic == '/clock')]

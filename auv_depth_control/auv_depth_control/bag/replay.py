@@ -18,7 +18,10 @@ absolute difference is <= ``--tolerance`` (rad); 1 otherwise; 2 when the bag or 
 cannot be used. Messages are decoded with a rosbags typestore made only from the definitions
 stored in the bag: auv_interfaces need not be installed. A message that does not decode
 (garbage bytes, a truncated record) is counted, skipped and named in one line of the report
-(topic, bag time, reason): the check goes on with the rest and fails.
+(topic, bag time, reason): the check goes on with the rest and fails. Data a damaged MCAP
+cannot give (a chunk that does not parse or does not hold what its index lists) is named by
+topic, count and bag time range, and the check fails with "data lost in the bag" (not as a
+controller mismatch: every step after a lost state or setpoint differs).
 
 The parameters: the ``--params-file`` files when given; otherwise the run's own files stored
 with the bag in ``<bag>/run_params/NN_<name>`` (written by the main job's ``experiment`` and by
@@ -42,7 +45,7 @@ import yaml
 from auv_depth_control import cli
 from auv_depth_control.autopilot import Autopilot
 from auv_depth_control.bag.definitions import typestore_from_connections
-from auv_depth_control.bag.storage import open_reader
+from auv_depth_control.bag.storage import lost_data, open_reader
 from auv_depth_control.exceptions import BagError, ConfigError
 from auv_depth_control.lockstep import LockstepPairing
 from auv_depth_control.parameters.controller import (
@@ -82,15 +85,23 @@ class ReplayResult:
     diffs: list = field(default_factory=list, repr=False)   # (stamp s, replayed, recorded)
     params_source: str = ''       # where the controller parameters came from
     final_unrecorded: bool = False   # the last step's command is not in the bag (run ended)
+    lost: list = field(default_factory=list)   # storage.Lost: what a damaged bag cannot give
 
     def passed(self, tolerance):
         return (self.compared > 0 and self.missing == 0 and self.bad_messages == 0
-                and self.max_abs_diff <= tolerance)
+                and not self.lost and self.max_abs_diff <= tolerance)
 
     def reason(self, tolerance):
         """Why the check failed ('' when it passed), in words a user can act on."""
         if self.passed(tolerance):
             return ''
+        if self.lost:
+            # Lost states or setpoints change every step after them: not a controller mismatch.
+            per_topic = {}
+            for lost in self.lost:
+                per_topic[lost.topic] = per_topic.get(lost.topic, 0) + lost.count
+            return 'data lost in the bag: ' + ', '.join(
+                f'{topic} {n} messages' for topic, n in per_topic.items())
         if self.bad_messages:
             return 'messages that do not decode'
         if self.states == 0 or self.setpoints == 0:
@@ -123,6 +134,7 @@ class ReplayResult:
                'compared)' if self.final_unrecorded else ''),
             f'max |delta_s replayed - recorded| = {self.max_abs_diff:.3e} rad'
             + (f' at t = {self.worst_stamp:.3f} s' if self.compared else ''),
+            *(f'lost: {lost}' for lost in self.lost),
             *([f'{self.bad_messages} messages could not be decoded and were skipped '
                f'(first: {self.first_bad})'] if self.bad_messages else []),
             f'{verdict} (tolerance {tolerance:g} rad)' + (f': {why}' if why else '')))
@@ -192,6 +204,7 @@ def replay_bag(bag, params, namespace=None):
     replayed = {}     # stamp ns -> delta_s
     pairing = LockstepPairing()
     with open_reader(bag) as reader:
+        res.lost = lost_data(reader)
         roles = _find(reader.connections, namespace)
         conns = [c for cs in roles.values() for c in cs]
         store = typestore_from_connections(conns)

@@ -10,6 +10,7 @@ recovery.
   from the ``.db3`` or from the complete records of a truncated ``.mcap``.
 """
 
+from binascii import crc32
 from contextlib import contextmanager
 import os
 from pathlib import Path
@@ -17,6 +18,7 @@ import shutil
 import sqlite3
 import struct
 import tempfile
+from typing import NamedTuple
 
 from rosbags.interfaces import (
     Qos,
@@ -28,7 +30,7 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
-from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_mcap import McapReader, McapWriter
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
 from auv_depth_control.bag.definitions import type_hash
@@ -37,7 +39,8 @@ from auv_depth_control.exceptions import BagError
 __all__ = ['DEFAULT_TOPICS', 'EXPECTED_TYPES', 'STORAGES', 'ROS_DISTRO', 'close_writer',
            'raw_writer',
            'describe_connection', 'qos_to_rosbags', 'qos_from_rosbags',
-           'flush_writer', 'storage_file', 'open_reader', 'scan_mcap', 'reindex', 'bag_summary',
+           'checksum_chunks', 'flush_writer', 'storage_file', 'open_reader', 'Lost', 'lost_data',
+           'check_mcap_chunks', 'scan_mcap', 'reindex', 'bag_summary',
            'read_lockstep_status', 'read_run_params', 'store_run_params']
 
 # Topics of the autopilot; relative names resolve in the recorder's namespace.
@@ -55,6 +58,7 @@ EXPECTED_TYPES = {
 STORAGES = {'sqlite3': StoragePlugin.SQLITE3, 'mcap': StoragePlugin.MCAP}
 _EXT = {'.db3': 'sqlite3', '.mcap': 'mcap'}
 _MCAP_MAGIC = b'\x89MCAP0\r\n'
+_U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
 
 
 # -- QoS -------------------------------------------------------------------------------------
@@ -149,12 +153,34 @@ def describe_connection(writer, connection, offered_qos_profiles=None):
 _MCAP_MESSAGE = struct.Struct('<BQHIQQ')   # opcode 0x05, length, channel, sequence, times
 
 
+def checksum_chunks(writer):
+    """Make an MCAP writer store the CRC-32 of every chunk it closes from now on (rosbags
+    0.11 writes 0, "no checksum"), so that a reader can tell a damaged chunk (``open_reader``
+    reports its messages as lost) from an intact one. Idempotent; other storages: nothing."""
+    storage = writer.storage
+    if not isinstance(storage, McapWriter) or getattr(storage, '_crc_chunks', False):
+        return
+    close = storage.close_chunk
+
+    def close_chunk():
+        crc = crc32(storage.chunk.bio.getbuffer())
+        start = storage.bio.tell()
+        close()
+        end = storage.bio.tell()
+        storage.bio.seek(start + 9 + 24)     # opcode, length, start/end time, size: the CRC
+        storage.bio.write(_U32.pack(crc))
+        storage.bio.seek(end)
+    storage.close_chunk = close_chunk
+    storage._crc_chunks = True
+
+
 def raw_writer(writer, connection):
     """``write(timestamp_ns, data)`` for one connection of an open rosbags Writer: the CDR
     bytes as the middleware delivered them go into the storage exactly as
     ``writer.write(connection, timestamp, data)`` puts them (same records, same counts, same
     metadata), without its per-call checks and temporary buffers (rosbags 0.11 internals;
     any other storage or per-message compression falls back to ``writer.write``)."""
+    checksum_chunks(writer)
     storage, cid, counts = writer.storage, connection.id, writer.counts
 
     def _times(timestamp):   # the bag's start and duration (metadata.yaml)
@@ -200,6 +226,7 @@ def raw_writer(writer, connection):
 def close_writer(writer):
     """``writer.close()`` with ``ros_distro: jazzy`` in the metadata (rosbags writes its own
     name there): metadata.yaml, the sqlite3 schema and metadata tables, the MCAP metadata."""
+    checksum_chunks(writer)
     storage = writer.storage
     if storage is not None:
         if isinstance(storage, Sqlite3Writer):
@@ -217,6 +244,7 @@ def close_writer(writer):
 def flush_writer(writer):
     """Put everything written so far on disk in a readable state (rosbags 0.11 internals:
     the sqlite3 transaction is committed; the MCAP chunk in memory is closed and written)."""
+    checksum_chunks(writer)
     storage = writer.storage
     if isinstance(storage, Sqlite3Writer):
         storage.conn.commit()
@@ -280,11 +308,182 @@ def open_reader(bag):
     except FileNotFoundError as e:
         raise BagError(str(e)) from None
     except Exception as e:   # rosbags raises ReaderError and friends
-        raise BagError(f'{bag}: cannot read: {e}') from None
+        hint = ''
+        if _is_mcap(bag):
+            hint = (': a truncated or damaged MCAP (no valid summary or footer): rebuild it '
+                    f'from its complete records with `player --reindex {_bag_dir(bag)}`')
+        raise BagError(f'{bag}: cannot read ({str(e).rstrip(".")}){hint}') from None
     try:
+        reader.lost = []
+        inner = getattr(reader, 'storage', None)      # rosbags: bag reader, then its files
+        for storage in getattr(inner, 'storages', [inner]):
+            if isinstance(storage, McapReader):
+                reader.lost += check_mcap_chunks(storage)
         yield reader
     finally:
         reader.close()
+
+
+def _is_mcap(bag):
+    try:
+        return storage_file(bag)[1] == 'mcap'
+    except BagError:
+        return False
+
+
+def _bag_dir(bag):
+    bag = Path(bag)
+    return bag.parent if bag.is_file() else bag
+
+
+class Lost(NamedTuple):
+    """Messages of one topic a damaged bag cannot deliver (bag time ns, inclusive)."""
+
+    topic: str
+    count: int
+    start: int
+    end: int
+    why: str
+
+    def __str__(self):
+        return (f'{self.topic}: {self.count} messages lost, bag time {self.start * 1e-9:.9f} to '
+                f'{self.end * 1e-9:.9f} s ({self.why})')
+
+
+def lost_data(reader):
+    """What an open reader (``open_reader``) found lost in its bag: [Lost], [] when intact."""
+    return list(getattr(reader, 'lost', ()))
+
+
+_MSG_HEAD = struct.Struct('<HIQQ')     # channel id, sequence, log time, publish time
+_CHUNK_OPS = {0x03, 0x04, 0x05}        # schema, channel, message: what a chunk may hold
+
+
+def _read_record(bio, offset, op):
+    """The body of the record ``op`` at ``offset`` (ValueError when it is not there)."""
+    bio.seek(offset)
+    head = bio.read(9)
+    if len(head) != 9 or head[0] != op:
+        raise ValueError(f'no record 0x{op:02x} at byte {offset}')
+    (length,) = _U64.unpack_from(head, 1)
+    body = bio.read(length) if length < 1 << 40 else b''
+    if len(body) != length:
+        raise ValueError(f'record at byte {offset} runs past the end of the file')
+    return body
+
+
+def _index_entries(bio, chunk):
+    """{channel id: [(log time, offset)]} from the chunk's message index records."""
+    out = {}
+    for cid, off in chunk.message_index_offsets.items():
+        body = _read_record(bio, off, 0x07)
+        if len(body) < 6 or _U16.unpack_from(body)[0] != cid:
+            raise ValueError(f'message index at byte {off} is not channel {cid}')
+        (n,) = _U32.unpack_from(body, 2)
+        if n % 16 or 6 + n > len(body):
+            raise ValueError(f'message index at byte {off} has a bad length')
+        out[cid] = [_U64.unpack_from(body, 6 + i)[0:1] + _U64.unpack_from(body, 14 + i)
+                    for i in range(0, n, 16)]
+    return out
+
+
+def _chunk_messages(bio, chunk, known):
+    """{offset: (channel id, log time)} of the messages in the chunk; ValueError naming the
+    damage when its records do not parse (sizes, compression, checksum, record lengths)."""
+    from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
+    body = _read_record(bio, chunk.chunk_start_offset, 0x06)
+    if 9 + len(body) != chunk.chunk_length:
+        raise ValueError('chunk length differs from its index')
+    _, _, usize, crc = struct.unpack_from('<QQQI', body)
+    (clen,) = _U32.unpack_from(body, 28)
+    compression = body[32:32 + clen].decode(errors='replace')
+    (csize,) = _U64.unpack_from(body, 32 + clen)
+    data = body[40 + clen:]
+    if (compression, csize, usize) != (chunk.compression, chunk.compressed_size,
+                                       chunk.uncompressed_size) or csize != len(data):
+        raise ValueError('chunk header differs from its index')
+    try:
+        raw = DECOMPRESSORS[compression](data, usize)
+    except Exception as e:   # noqa: BLE001 - lz4/zstd raise their own errors
+        raise ValueError(f'{compression} data does not decompress: {e}') from None
+    if len(raw) != usize:
+        raise ValueError('decompressed size differs from the chunk header')
+    if crc and crc32(raw) != crc:
+        raise ValueError('checksum mismatch')
+    found, pos = {}, 0
+    while pos < len(raw):
+        if pos + 9 > len(raw) or raw[pos] not in _CHUNK_OPS:
+            raise ValueError(f'no valid record at chunk offset {pos}')
+        (length,) = _U64.unpack_from(raw, pos + 1)
+        if pos + 9 + length > len(raw):
+            raise ValueError(f'record at chunk offset {pos} runs past the chunk')
+        if raw[pos] == 0x05:
+            if length < _MSG_HEAD.size:
+                raise ValueError(f'message at chunk offset {pos} is too short')
+            cid, _, log_time, _ = _MSG_HEAD.unpack_from(raw, pos + 9)
+            if cid not in known:
+                raise ValueError(f'message at chunk offset {pos} names no channel')
+            found[pos] = (cid, log_time)
+        pos += 9 + length
+    return found
+
+
+def check_mcap_chunks(storage):
+    """Check every chunk of an open rosbags McapReader against its index (the chunk index
+    and the message index records: how many messages of each channel, at which log times) and
+    the summary's message counts. A chunk that does not parse, or does not hold as many
+    messages of each channel as its index lists, is taken out of the reader (its records
+    cannot be trusted) and its messages are returned as [Lost], by topic with their bag time
+    range (from the message index, or the chunk's range when that is damaged too).
+    Without chunk checksums (rosbags writes none) a changed byte inside a message's payload is
+    not seen here: it shows when the message does not decode."""
+    bio, topic = storage.bio, {cid: ch.topic for cid, ch in storage.channels.items()}
+    lost, good, indexed = {}, [], {}
+
+    def lose(chunk, cid, times, why):
+        if not times:
+            return
+        key = (topic.get(cid, f'channel {cid}'), why)
+        lo, hi = min(times), max(times)
+        if not chunk.message_start_time <= lo <= hi <= chunk.message_end_time:
+            lo, hi = chunk.message_start_time, chunk.message_end_time   # a damaged index
+        n, lo0, hi0 = lost.get(key, (0, lo, hi))
+        lost[key] = (n + len(times), min(lo, lo0), max(hi, hi0))
+
+    for chunk in storage.chunks:
+        try:
+            entries = _index_entries(bio, chunk)
+        except (ValueError, struct.error):
+            entries = None          # the index is damaged: judge the chunk by its counts
+        try:
+            counts = {}
+            for cid, _ in _chunk_messages(bio, chunk, topic).values():
+                counts[cid] = counts.get(cid, 0) + 1
+            if counts != {c: n for c, n in chunk.channel_count.items() if n}:
+                raise ValueError('its messages differ from the counts of its index')
+        except (ValueError, struct.error, UnicodeError) as e:
+            why = f'damaged chunk at byte {chunk.chunk_start_offset}: {e}'
+            if entries is None:
+                for cid, n in chunk.channel_count.items():
+                    lose(chunk, cid, [chunk.message_start_time] * (n - 1)
+                         + [chunk.message_end_time], why + '; time range of the whole chunk')
+            else:
+                for cid, es in entries.items():
+                    lose(chunk, cid, [t for t, _ in es], why)
+            continue
+        good.append(chunk)
+        for cid, n in chunk.channel_count.items():
+            indexed[cid] = indexed.get(cid, 0) + n
+    stats = storage.statistics
+    if stats is not None and storage.chunks:
+        for cid, n in stats.channel_message_counts.items():
+            counted = sum(c.channel_count.get(cid, 0) for c in storage.chunks)
+            if n > counted:
+                key = (topic.get(cid, f'channel {cid}'),
+                       'counted in the summary but in no chunk of its index')
+                lost[key] = (n - counted, stats.start_time, stats.end_time)
+    storage.chunks[:] = good
+    return [Lost(t, n, lo, hi, why) for (t, why), (n, lo, hi) in sorted(lost.items())]
 
 
 def _complete_records(buf, start):
@@ -395,6 +594,7 @@ def bag_summary(reader):
              f'messages: {reader.message_count}']
     for c in reader.connections:
         lines.append(f'  {c.topic}  [{c.msgtype}]  {c.msgcount} messages')
+    lines += [f'LOST {lost}' for lost in lost_data(reader)]
     return '\n'.join(lines)
 
 
