@@ -481,3 +481,135 @@ def test_frozen_check_off_by_default():
     assert ap.settings.frozen_timeout == 0.0
     for k in range(100):
         assert feed(ap, 1.0 + k * 0.1, depth=5.0) == ''
+
+
+# -- behaviour a user relies on, pinned one rule at a time (issue 18: untested by mutation) ---
+def run(ap, t0, n, depth=5.0, target=8.0):
+    """n lockstep steps from t0: state, setpoint, step; returns the results and the last t."""
+    out, t = [], t0
+    for k in range(n):
+        t = t0 + k * DT
+        assert feed(ap, t, depth=depth + 0.01 * k) == ''
+        ap.on_setpoint(target, None, arrival=t)
+        out.append(ap.step(t))
+    return out, t
+
+
+@pytest.mark.parametrize('off', [dict(observer__enabled=False, heave_feedforward=False),
+                                 dict(reference__enabled=False),
+                                 dict(observer__enabled=False, reference__enabled=False,
+                                      heave_feedforward=False)])
+def test_a_filter_that_is_off_is_not_taken_for_a_non_finite_one(off):
+    ap = make(**off)
+    res, _ = run(ap, 1.0, 30)
+    assert ap.filter_resets == 0
+    assert all(r.failsafe == '' and r.status != ERROR for r in res)
+
+
+def test_reconfigure_adopts_the_new_settings_and_the_new_loop():
+    ap = make(watchdog__timeout=0.5)
+    twin = make(watchdog__timeout=0.5)
+    _, t = run(ap, 1.0, 20)
+    run(twin, 1.0, 20)
+    cfg, settings = build(watchdog__timeout=2.0, inner_pid__kp=3.0)
+    ap.reconfigure(cfg, settings)
+    assert ap.settings is settings and ap.ctrl.config is cfg
+    assert ap.stale_reason(t + 1.0) == ''                  # the new watchdog (2 s) ...
+    assert twin.stale_reason(t + 1.0) == 'state older than 0.5 s'
+    a, _ = run(ap, t + DT, 5)                               # ... and the new gain act
+    b, _ = run(twin, t + DT, 5)
+    assert a[-1].delta_s != b[-1].delta_s
+
+
+def test_a_refused_reconfigure_keeps_the_old_settings():
+    ap = make(delta_limit=0.35, delta_rate_limit=0.02, watchdog__timeout=0.5)
+    saturate(ap, steps=1100)
+    old = ap.settings
+    with pytest.raises(ConfigError, match='^delta_limit: '):
+        ap.reconfigure(*build(delta_limit=0.03, delta_rate_limit=0.02,
+                              watchdog__timeout=3.0))
+    assert ap.settings is old and ap.settings.watchdog_timeout == 0.5
+
+
+def test_the_rate_limit_tolerance_is_one_picoradian():
+    # abs(command) - new limit against one period of the rate limit, + 1e-12 rad of rounding
+    ap = make(delta_limit=0.2, delta_rate_limit=0.5, mode='pid')
+    saturate(ap)
+    held = abs(ap.ctrl.last.delta_s)
+    reach = 0.5 * DT
+    ap.check_reconfigure(build(delta_limit=held - reach, delta_rate_limit=0.5)[0])
+    ap.check_reconfigure(build(delta_limit=held - reach - 0.9e-12, delta_rate_limit=0.5)[0])
+    for extra in (1.005e-12, 1.2e-12, 1e-9):
+        with pytest.raises(ConfigError, match='^delta_limit: '):
+            ap.check_reconfigure(build(delta_limit=held - reach - extra,
+                                       delta_rate_limit=0.5)[0])
+
+
+def test_a_time_jump_restarts_the_loops_from_the_command_in_force():
+    ap = make(delta_rate_limit=0.3)
+    _, t = run(ap, 50.0, 60, target=9.0)
+    last = ap.ctrl.last.delta_s
+    fresh = make(delta_rate_limit=0.3)   # what the re-initialised loops must equal
+    fresh.ctrl.hold(last)
+    for k in range(10):                  # the simulation restarted at 0.2 s
+        s = 0.2 + k * DT
+        assert feed(ap, s, depth=6.0 + 0.02 * k) == ''
+        assert feed(fresh, s, depth=6.0 + 0.02 * k) == ''
+        ap.on_setpoint(9.0, None, arrival=s)
+        fresh.on_setpoint(9.0, None, arrival=s)
+        r, f = ap.step(s), fresh.step(s)
+        assert (r.delta_s, r.status, r.failsafe) == (f.delta_s, f.status, f.failsafe)
+        assert r.failsafe == ''
+        if k == 0:
+            assert abs(r.delta_s - last) <= 0.3 * DT + 1e-12
+    assert ap.time_jumps == 1 and ap.filter_resets == 0
+
+
+def test_after_a_time_jump_a_first_stamp_ahead_of_the_clock_locks_nothing_out():
+    ap = make()                          # max_future 0.5 s
+    run(ap, 50.0, 20)
+    assert feed(ap, 0.6, clock=0.3) == ''           # restarted; its first stamp 0.3 s ahead
+    assert ap.time_jumps == 1
+    for k in range(1, 10):                          # the new time base's good samples
+        assert feed(ap, 0.3 + k * DT, depth=5.0 + 0.01 * k) == ''
+
+
+def test_a_restarted_clock_whose_first_stamp_equals_the_last_one_is_a_new_time_base():
+    ap = make(state__max_future=0.0)
+    assert feed(ap, 5.0) == ''
+    assert feed(ap, 5.0, clock=2.0, depth=5.5) == ''  # the clock went back 3 s, same stamp
+    assert ap.time_jumps == 1 and ap.state.depth == 5.5
+
+
+def test_a_stamp_between_the_last_accepted_and_a_frozen_refused_one_is_reordered():
+    ap = make(state__frozen_timeout=0.25)
+    for t in (1.0, 1.125, 1.25):
+        assert feed(ap, t, depth=5.0) == ''
+    assert feed(ap, 1.375, depth=5.0).startswith('depth frozen')
+    r = feed(ap, 1.3125, depth=5.25)        # newer than 1.25, older than the refused 1.375
+    assert r.startswith('stamp not newer')
+
+
+def test_frozen_refusals_keep_the_clock_for_the_time_jump_rule():
+    ap = make(state__frozen_timeout=0.25, state__max_age=0.0)
+    assert feed(ap, 1.0, depth=5.0) == ''
+    assert feed(ap, 1.25, depth=5.0) == ''
+    t = 1.25
+    for k in range(1, 50):                   # frozen for 10 s: refused, the clock runs on
+        t = 1.25 + 0.2 * k
+        assert feed(ap, t, depth=5.0).startswith('depth frozen')
+    # the clock goes back 1.5 s from the last refusal (not from the last accepted state):
+    # a new time base, accepted
+    assert feed(ap, t - 1.5, depth=5.5) == ''
+    assert ap.time_jumps == 1
+
+
+def test_counters_count_one_per_event():
+    ap = make(setpoint__max_depth=40.0)
+    assert feed(ap, 1.0) == ''
+    for k in range(3):
+        feed(ap, 1.0)                                      # duplicates: refused
+    assert ap.rejected_state == 3
+    ap.on_setpoint(50.0, None, arrival=1.0)
+    ap.on_setpoint(math.nan, None, arrival=1.0)
+    assert (ap.clamped_setpoint, ap.rejected_setpoint) == (1, 1)
