@@ -613,3 +613,44 @@ def test_counters_count_one_per_event():
     ap.on_setpoint(50.0, None, arrival=1.0)
     ap.on_setpoint(math.nan, None, arrival=1.0)
     assert (ap.clamped_setpoint, ap.rejected_setpoint) == (1, 1)
+
+
+def test_a_state_exactly_max_age_old_is_accepted():
+    ap = make(state__max_age=0.25)                   # binary fractions: exact ages
+    assert feed(ap, 2.0, clock=2.25) == ''            # 0.25 s old: not more than the limit
+    assert feed(ap, 2.125, clock=2.3828125).startswith('state 0.258 s old')
+
+
+def test_after_a_sample_ahead_a_stamp_equal_to_the_last_good_one_is_refused():
+    ap = make()
+    assert feed(ap, 1.0) == ''                        # the order: 1.0
+    assert feed(ap, 1.25, clock=1.0625) == ''         # ahead of the clock: order stays 1.0
+    assert feed(ap, 1.0, clock=1.125).startswith('stamp not newer')
+    assert feed(ap, 1.03125, clock=1.125) == ''       # newer than the order: accepted
+
+
+def test_a_setpoint_timeout_under_a_second_is_honoured():
+    ap = make(setpoint__timeout=0.75, watchdog__timeout=5.0)
+    feed(ap, 10.0, arrival=100.0)
+    ap.on_setpoint(5.0, None, arrival=100.0)
+    assert ap.stale_reason(100.75) == ''
+    assert ap.stale_reason(100.875) == 'setpoint older than 0.75 s'
+
+
+def test_disarmed_steps_go_to_the_failsafe_command_and_report_the_inputs():
+    ap = make(delta_rate_limit=0.2, failsafe__delta_s=0.05)
+    res, t = run(ap, 1.0, 60, target=30.0)            # a command far from the failsafe one
+    held = ap.ctrl.last.delta_s
+    state, sp = ap.state, ap.setpoint
+    prev, ds = held, []
+    for _ in range(200):
+        r = ap.disarmed_step()
+        assert (r.status, r.failsafe, ap.last_reason) == (OK, 'disarmed', 'disarmed')
+        assert (r.depth, r.depth_setpoint) == (state.depth, sp.depth)
+        assert abs(r.delta_s - prev) <= 0.2 * DT + 1e-12
+        prev = r.delta_s
+        ds.append(r.delta_s)
+    assert ds[-1] == pytest.approx(0.05) and abs(held - 0.05) > 0.1
+    fresh = make()
+    r = fresh.disarmed_step()
+    assert math.isnan(r.depth) and math.isnan(r.depth_setpoint) and r.delta_s == 0.0
