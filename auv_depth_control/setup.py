@@ -1,6 +1,11 @@
 from glob import glob
+import os
+import sys
 
 from setuptools import find_packages, setup
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from entry_scripts import CMDCLASS  # noqa: E402 - next to this file
 
 package_name = 'auv_depth_control'
 
@@ -33,6 +38,8 @@ setup(
     description='Fuzzy-lead depth autopilot for the AUV: controller, set-point, navigation '
                 'adapter, tuning, bag recording and replay.',
     license='Apache-2.0',
+    # entry scripts that end quietly on a SIGINT while importing (entry_scripts.py)
+    cmdclass=CMDCLASS,
     entry_points={
         'console_scripts': [
             'depth_controller = auv_depth_control.controller_node:main',

@@ -1,6 +1,11 @@
 from glob import glob
+import os
+import sys
 
 from setuptools import find_packages, setup
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from entry_scripts import CMDCLASS  # noqa: E402 - next to this file
 
 package_name = 'auv_plant_sim'
 
@@ -31,6 +36,8 @@ setup(
     description='Depth-plane simulation of the AUV (library and node), and the studies: '
                 'scenarios, metrics, the paper experiment and its report.',
     license='Apache-2.0',
+    # entry scripts that end quietly on a SIGINT while importing (entry_scripts.py)
+    cmdclass=CMDCLASS,
     entry_points={
         # The REMUS 100's pitch plants for the design tool (auv_depth_control.design).
         'auv_depth_control.vehicle_models': ['remus100 = auv_plant_sim.remus:pitch_plants'],

@@ -4,8 +4,8 @@ in ``-X importtime`` output, before the node module's own line: it is still load
 later moment of its start-up; it ends without a Python traceback, killed by the SIGINT (as
 Python ends on an uncaught one) or cleanly (exit 0) once rclpy handles it.
 
-Not covered (and not fixable in the packages): a SIGINT in the first ~0.1-0.4 s, while the
-setuptools entry script itself imports ``importlib.metadata``, before any of our code runs."""
+The first ~0.1-0.4 s, while the setuptools entry script itself imports
+``importlib.metadata`` before any of our code runs: test_sigint_entry_scripts.py."""
 
 import os
 import signal
