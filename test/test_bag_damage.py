@@ -217,3 +217,27 @@ def test_a_truncated_mcap_names_player_reindex_and_reindex_recovers(tmp_path, ca
     assert kept == 3 * PER_CHUNK * complete
     with open_reader(bag) as r:
         assert lost_data(r) == [] and r.message_count == kept
+
+
+def test_one_flipped_byte_inside_a_message_is_caught_by_the_chunk_crc(tmp_path, capsys):
+    bag = tmp_path / 'flip'
+    path = write_run(bag)
+    c = chunks(path)[5]
+    b = bytearray(path.read_bytes())
+    at = c.chunk_start_offset + c.chunk_length - 30     # inside the chunk's last message
+    b[at] ^= 0x10
+    path.write_bytes(bytes(b))
+    rc, text = replay(bag, capsys)
+    assert rc == 1
+    assert_lost(text, [5])
+    assert 'checksum mismatch' in text
+
+
+def test_a_damaged_message_index_loses_nothing_when_the_chunk_is_intact(tmp_path, capsys):
+    bag = tmp_path / 'index'
+    path = write_run(bag)
+    c = chunks(path)[2]
+    off = min(c.message_index_offsets.values())
+    damage(path, off + 9 + 6, b'\xff' * 16)       # the first entry: log time and offset
+    rc, text = replay(bag, capsys)
+    assert rc == 0 and 'lost' not in text, text
