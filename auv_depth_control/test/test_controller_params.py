@@ -186,7 +186,22 @@ SAFETY_BOUNDS = {
     'reference.speed_margin': (0.0, 1.0), 'min_speed': (1e-3, 100.0),
     'lead.time_constant': (1e-6, INF), 'lead.alpha': (1e-6, 0.999999),
     'feedforward.lead_time': (0.0, 100.0), 'integral_band': (0.0, INF),
+    'observer.depth_rate_noise': (0.0, 10.0), 'actuator_monitor.outer_gain_exponent': (0.0, 4.0),
+    'actuator_monitor.lag_reference_time': (0.0, 100.0), 'limit_cycle.max_level': (1, 20),
 }
+
+
+@pytest.mark.parametrize('name', ['observer.depth_rate_noise',
+                                  'actuator_monitor.outer_gain_exponent',
+                                  'actuator_monitor.lag_reference_time', 'limit_cycle.max_level'])
+def test_a_value_just_beyond_the_range_is_refused_and_the_ends_are_legal(name):
+    spec = SPECS[name]
+    lo, hi = SAFETY_BOUNDS[name]
+    assert check_value(spec, hi) == hi and check_value(spec, lo) == lo
+    mid = type(hi)((lo + hi) / 20) if isinstance(hi, int) else (lo + hi) / 20
+    assert check_value(spec, mid) == mid
+    with pytest.raises(ConfigError, match=f'^{name}: .*above the maximum'):
+        check_value(spec, hi + 1 if isinstance(hi, int) else hi * 1.005)
 
 
 @pytest.mark.parametrize('name', sorted(SAFETY_BOUNDS))
