@@ -14,7 +14,10 @@ package_name = 'auv_depth_control'
 # where find_config looks (through the ament index). Nothing of the simulator is here: its
 # files are auv_plant_sim's. Paths are relative to this folder: colcon runs setup.py from
 # here, whatever the directory colcon itself was started in.
-config_files = sorted(glob('config/*.yaml'))
+# os.path.isfile: a colcon --symlink-install build folder keeps links to files that were
+# moved or removed since (they dangle, and setuptools cannot copy them).
+config_files = sorted(f for f in glob('config/*.yaml') if os.path.isfile(f))
+launch_files = sorted(f for f in glob('launch/*.launch.py') if os.path.isfile(f))
 if not config_files:
     raise SystemExit('auv_depth_control: no config/*.yaml in the package folder')
 
@@ -25,7 +28,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
+        ('share/' + package_name + '/launch', launch_files),
         ('share/' + package_name + '/config', config_files),
     ],
     install_requires=['setuptools'],
