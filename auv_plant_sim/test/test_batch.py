@@ -7,8 +7,10 @@ Families:
 - table: the FuzzyTable is exact on its nodes and within 1e-4 of the engine between them;
   run_batch(exact=False), what the sensitivity study runs, gives the paper's metrics within a
   control period (times) and 0.2 % (errors) of run_scenario's.
-- refusal: a case outside the batch form (observer on, actuator lag) or mixed durations is
-  refused with the reason.
+- refusal: a case outside the batch form (observer on, actuator lag) or a wrong number of
+  engine flags is refused with the reason.
+- mixed: cases of several durations, engines and modes in one batch equal their own batches
+  bit for bit (what the report's single batch of all its in-process runs relies on).
 """
 
 from dataclasses import replace
@@ -104,6 +106,31 @@ def test_cases_outside_the_batch_form_are_refused():
     assert not batchable(Case(sc, vehicle, MODEL))
     with pytest.raises(ValueError, match='not in the batch form'):
         run_batch([Case(sc, vehicle, MODEL)])
-    with pytest.raises(ValueError, match='one duration'):
-        run_batch([Case(sc, paper_controller_config(), MODEL),
-                   Case(PAPER_SCENARIOS['sinusoid'], paper_controller_config(), MODEL)])
+    with pytest.raises(ValueError, match='2 exact flags for 1 cases'):
+        run_batch([Case(sc, paper_controller_config(), MODEL)], exact=[True, False])
+
+
+def test_mixed_durations_and_engines_in_one_batch_equal_their_own_batches():
+    """Cases of three durations, table and exact engine, PID and fuzzy, in one batch: each
+    case's series is bit for bit the one of its own batch (its length included)."""
+    cases, exact = [], []
+    for name, dur in (('step_pos', 12.0), ('sinusoid', 30.0), ('disturbance', 21.0)):
+        sc = with_duration(PAPER_SCENARIOS[name], dur)
+        if name == 'disturbance':
+            sc = replace(sc, disturbance=replace(sc.disturbance, output_depth_start=10.0))
+        for mode in ('pid', 'fuzzy', 'fuzzy_lead'):
+            for ex in (True, False):
+                cases.append(Case(sc, paper_controller_config(mode=mode), MODEL))
+                exact.append(ex)
+    together = run_batch(cases, exact=exact)
+    assert list(together['steps']) == [int(round(c.scenario.duration * 50)) + 1 for c in cases]
+    for i, (c, ex) in enumerate(zip(cases, exact)):
+        alone = series(run_batch([c], exact=ex), 0)
+        mine = series(together, i)
+        assert len(mine['t']) == int(round(c.scenario.duration * 50)) + 1
+        for key in alone:
+            assert np.array_equal(mine[key], alone[key]), (i, key)
+    # the engine choice is per case: the table and the engine differ somewhere
+    assert any(not np.array_equal(series(together, i)['delta_s'],
+                                  series(together, i + 1)['delta_s'])
+               for i in range(0, len(cases), 2) if cases[i].config.mode != 'pid')

@@ -20,6 +20,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
+from auv_depth_control.fuzzy import MamdaniController
 from auv_depth_control.lead import LeadCompensator
 from auv_depth_control.setpoint import SetpointGenerator
 from auv_plant_sim.remus import NONLINEAR_MODELS
@@ -163,21 +164,27 @@ class _PidArrays:
 
 
 def run_batch(cases, control_rate=50.0, exact=True):
-    """Step all ``cases`` (each ``batchable``, all of one duration) together; returns a dict of
-    (steps, cases) arrays: t (steps,), depth_setpoint, depth (measured), depth_true, delta_s,
-    pitch. ``exact=False`` reads the fuzzy engine from a ``FuzzyTable`` (several times faster;
-    the metrics then agree with run_scenario's to a sample, see test_batch.py)."""
+    """Step all ``cases`` (each ``batchable``) together; returns a dict of (steps, cases)
+    arrays: t (steps,), depth_setpoint, depth (measured), depth_true, delta_s, pitch, and
+    ``steps`` (cases,), each case's own number of steps. Cases of different durations run
+    together to the longest; a case's rows past its own end are not part of it (``series``
+    cuts them off; every case's arithmetic is elementwise, so it is the same alone or in any
+    batch). ``exact``: the exact fuzzy engine; False reads it from a ``FuzzyTable`` (several
+    times faster; the metrics then agree with run_scenario's to a sample, see
+    test_batch.py); a sequence of booleans chooses per case."""
     if not cases:
         raise ValueError('run_batch: no cases')
     for c in cases:
         if not batchable(c):
             raise ValueError(f'run_batch: {c.scenario.name}: not in the batch form')
-    dur = {c.scenario.duration for c in cases}
-    if len(dur) != 1:
-        raise ValueError('run_batch: the cases must share one duration')
-    dt = 1.0 / control_rate
-    n = int(round(dur.pop() * control_rate)) + 1
     m = len(cases)
+    exacts = [bool(exact)] * m if isinstance(exact, (bool, np.bool_)) else \
+        [bool(e) for e in exact]
+    if len(exacts) != m:
+        raise ValueError(f'run_batch: {len(exacts)} exact flags for {m} cases')
+    dt = 1.0 / control_rate
+    steps = np.array([int(round(c.scenario.duration * control_rate)) + 1 for c in cases])
+    n = int(steps.max())
     cfgs = [c.config for c in cases]
     # -- plant (DepthPlanePlant with the ideal actuator): exact ZOH per distinct model
     mats = {}
@@ -213,15 +220,19 @@ def run_batch(cases, control_rate=50.0, exact=True):
     dl = _arr(cfgs, lambda c: c.delta_limit)
     outer = _PidArrays([c.outer_pid for c in cfgs], -lim, lim)
     inner = _PidArrays([c.inner_pid for c in cfgs], -dl, dl)
-    fuzzy = {}
-    for i, c in enumerate(cfgs):
-        # One engine per distinct rule base (each config builds its own, equal ones).
-        key = _engine_key(c)
-        engine = c.fuzzy_engine if exact else FuzzyTable.of(c.fuzzy_engine, key)
-        fuzzy.setdefault(key, (engine, []))[1].append(i)
-    any_fuzzy = not is_pid.all()
+    groups = {}
+    for i, (c, ex) in enumerate(zip(cfgs, exacts)):
+        if c.mode == 'pid':   # the fuzzy output of a PID case is never used
+            continue
+        # One engine per distinct rule base and kind (each config builds its own, equal ones).
+        key = (_engine_key(c), ex)
+        engine = c.fuzzy_engine if ex else FuzzyTable.of(c.fuzzy_engine, key[0])
+        groups.setdefault(key, (engine, []))[1].append(i)
+    fuzzy = [(engine, None if len(idx) == m else np.array(idx))
+             for engine, idx in groups.values()]
     e_prev, de = None, np.zeros(m)
     out = {k: np.empty((n, m)) for k in ('depth', 'depth_true', 'delta_s', 'pitch')}
+    ragged = bool((steps != n).any())
     for k in range(n):
         t = k * dt
         # DepthPlanePlant.measure (no bias, no noise)
@@ -237,15 +248,15 @@ def run_batch(cases, control_rate=50.0, exact=True):
         de = de + de_alpha * (de_raw - de)
         ff = np.where(ff_on, -z_ref_rate / ff_u, 0.0)
         v_pid, sat_pid, _ = outer.update(z_ref, depth, dt)
-        if any_fuzzy:
-            fz = np.empty(m)
+        if fuzzy:
+            fz = np.zeros(m)
             x1, x2 = e_gain * e, de_gain * de
-            for engine, idx in fuzzy.values():
-                if len(fuzzy) == 1:
-                    fz = engine.many(x1, x2) if exact else engine(x1, x2)
+            for engine, idx in fuzzy:
+                many = engine.many if isinstance(engine, MamdaniController) else engine
+                if idx is None:
+                    fz = many(x1, x2)
                 else:
-                    fz[idx] = engine.many(x1[idx], x2[idx]) if exact else \
-                        engine(x1[idx], x2[idx])
+                    fz[idx] = many(x1[idx], x2[idx])
             f = u_gain * fz
             y = b0 * f + lead_s
             lead_s = np.where(has_lead, b1 * f - a1 * y, lead_s)
@@ -258,19 +269,22 @@ def run_batch(cases, control_rate=50.0, exact=True):
         theta_ref = np.where(theta_ref > lim, lim, np.where(theta_ref < -lim, -lim, theta_ref))
         u_sat, _, _ = inner.update(theta_ref, theta, dt)
         delta = -u_sat
-        if not np.all(np.isfinite(delta)):
+        live = delta[k < steps] if ragged else delta
+        if not np.all(np.isfinite(live)):
             raise FloatingPointError('run_batch: a non-finite command')
         out['delta_s'][k] = delta
         # DepthPlanePlant.step
         x = (ad[:, 0] * x[0] + ad[:, 1] * x[1] + ad[:, 2] * x[2]) + bd * delta
     out['t'] = np.arange(n) * dt
     out['depth_setpoint'] = ref
+    out['steps'] = steps
     return out
 
 
 def series(out, i):
-    """The series of case ``i`` in the form ``scenario_metrics`` reads."""
-    return {'t': out['t'], 'depth_setpoint': out['depth_setpoint'][:, i],
-            'depth': out['depth'][:, i], 'depth_true': out['depth_true'][:, i],
-            'delta_s': out['delta_s'][:, i], 'pitch': out['pitch'][:, i]}
+    """The series of case ``i`` (its own steps) in the form ``scenario_metrics`` reads."""
+    n = int(out['steps'][i]) if 'steps' in out else len(out['t'])
+    return {'t': out['t'][:n], 'depth_setpoint': out['depth_setpoint'][:n, i],
+            'depth': out['depth'][:n, i], 'depth_true': out['depth_true'][:n, i],
+            'delta_s': out['delta_s'][:n, i], 'pitch': out['pitch'][:n, i]}
 

@@ -118,22 +118,23 @@ def paper_params_files():
 
 
 def run_one(preset, mode, scenario, out, domain_id, storage='mcap', timeout=300.0,
-            composed=True):
+            composed=True, launcher=None):
     """Run one paper scenario with the paper's files; returns (bag path, wall seconds)."""
     return run_case(f'{preset}__{mode}__{scenario}', PAPER_SCENARIOS[scenario],
                     paper_params_files(), out, domain_id, storage, timeout,
                     plant={'model.preset': preset}, controller={'mode': mode},
-                    composed=composed)
+                    composed=composed, launcher=launcher)
 
 
 def run_case(name, scenario, params_files, out, domain_id, storage='mcap', timeout=300.0,
-             plant=None, controller=None, ready_timeout=30.0, composed=True):
+             plant=None, controller=None, ready_timeout=30.0, composed=True, launcher=None):
     """Run ``scenario`` (a Scenario) with ``params_files`` (in order), then the run's own file:
     the scenario's plant and setpoint parameters, ``plant`` and ``controller`` overrides.
     ``composed``: the four nodes in one ``compose`` process (one executor; the same
     computation, see test/test_compose.py), else each in its own process as ``ros2 run``
     starts them. ``ready_timeout``: wall s for the nodes to come up before the plant starts.
-    Returns (bag path, wall seconds)."""
+    ``launcher``: a ``Launcher`` that forks composed runs from preloaded modules (else each
+    run is a new ``compose`` process). Returns (bag path, wall seconds)."""
     bag = os.path.join(out, 'bags', name)
     logs = os.path.join(out, 'logs')
     os.makedirs(logs, exist_ok=True)
@@ -156,7 +157,7 @@ def run_case(name, scenario, params_files, out, domain_id, storage='mcap', timeo
     procs = {}
     t0 = time.monotonic()
     if composed:
-        _run_composed(name, bag, logs, args, env, storage, timeout)
+        _run_composed(name, bag, logs, args, env, storage, timeout, launcher)
         store_run_params(bag, list(params_files) + [run_yaml])
         return bag, time.monotonic() - t0
     try:
@@ -190,11 +191,83 @@ def run_case(name, scenario, params_files, out, domain_id, storage='mcap', timeo
     return bag, time.monotonic() - t0
 
 
-def _run_composed(name, bag, logs, args, env, storage, timeout):
+# What a composed run imports, loaded once by the launcher's server (``Launcher``).
+PRELOAD = ('auv_plant_sim.compose', 'auv_plant_sim.studies.experiment')
+
+
+def _compose_child(argv, env, log_path):
+    """A forked run: ``compose``'s own ``main`` with its output in ``log_path``."""
+    fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    for std in (1, 2):
+        os.dup2(fd, std)
+    os.close(fd)
+    os.environ.clear()
+    os.environ.update(env)   # ROS_DOMAIN_ID and the discovery range, read by rclpy.init
+    from auv_plant_sim import compose
+    sys.argv = list(argv)
+    try:
+        code = compose.main(list(argv))
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    sys.exit(code)
+
+
+class Launcher:
+    """Starts composed runs as processes forked from one server that has imported the nodes
+    (Python's ``forkserver``: a clean single-threaded process, no ROS context before the
+    fork), instead of a new interpreter per run: a run then starts without the interpreter
+    start and the imports (rclpy, numpy, scipy, rosbags: about 2.5 s of CPU each). Each run
+    is still its own process, with its own context, DDS participant and domain, running
+    ``compose``'s ``main`` with the arguments ``compose`` would get."""
+
+    def __init__(self, preload=PRELOAD):
+        import multiprocessing
+        self.ctx = multiprocessing.get_context('forkserver')
+        # A child sets up the parent's __main__ from its file (multiprocessing.spawn): the
+        # server imports it once instead (a console script or pytest: guarded by __name__).
+        self.ctx.set_forkserver_preload(['__main__'] + list(preload))
+
+    @staticmethod
+    def usable():
+        """Whether runs can be forked here: multiprocessing needs the parent's __main__ to be
+        a file or to have none (not ``python - < script``)."""
+        main = getattr(sys.modules.get('__main__'), '__file__', None)
+        return main is None or os.path.isfile(main)
+
+    def run(self, argv, env, log_path, timeout):
+        """Run ``compose`` ``argv`` (argv[0] the program name); returns its exit status;
+        after ``timeout`` s it is stopped (SIGINT, then SIGTERM) and TimeoutError raised."""
+        proc = self.ctx.Process(target=_compose_child, args=(argv, env, log_path),
+                                daemon=True)
+        proc.start()
+        proc.join(timeout)
+        if proc.exitcode is None:
+            for sig, wait in ((signal.SIGINT, 10.0), (signal.SIGTERM, 5.0)):
+                if proc.exitcode is None:
+                    os.kill(proc.pid, sig)
+                    proc.join(wait)
+            if proc.exitcode is None:
+                proc.kill()
+                proc.join()
+            raise TimeoutError
+        return proc.exitcode
+
+
+def _run_composed(name, bag, logs, args, env, storage, timeout, launcher=None):
     cmd = [executable('auv_plant_sim', 'compose'), '--nodes', 'plant', 'controller',
            'setpoint', 'recorder', '--record-args', '--output', bag, '--storage', storage,
            '--use-sim-time'] + args
     log_path = os.path.join(logs, f'{name}.compose.log')
+    if launcher is not None:
+        try:
+            code = launcher.run(cmd, env, log_path, timeout)
+        except TimeoutError:
+            raise RuntimeError(f'{name}: the composed run did not finish within {timeout} s, '
+                               f'see {log_path}') from None
+        if code != 0:
+            raise RuntimeError(f'{name}: compose exited with {code}, see {log_path}')
+        return bag
     with open(log_path, 'w') as log:
         proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
         try:
@@ -246,41 +319,84 @@ def main(argv=None):
     except ConfigError as e:
         return cli.error('paper_experiment', e)
     swap = OutputSwap(args.out)   # a rerun replaces the previous output
+    try:
+        return _paper_job(args, domains, swap)
+    except BaseException:
+        swap.abandon()
+        raise
+
+
+def _start_study(out):
+    """The report's in-process part (``report.study_parts``: the claims study and the core
+    and robustness tables), in a process of its own that starts now and works while the
+    node runs go (forked before any thread of this process starts)."""
+    from concurrent.futures import ProcessPoolExecutor
+    import multiprocessing
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('fork'))
+    from auv_plant_sim.studies.report import study_parts
+    return pool, pool.submit(study_parts, out, workers=1)
+
+
+def _paper_job(args, domains, swap):
     out = swap.out
     runs = [(m, s) for m in args.modes for s in args.scenarios]
     t_all = time.monotonic()
+    full = not args.no_robustness
+    study = _start_study(out) if full else None
+    launcher = Launcher() if not args.separate and Launcher.usable() else None
     print(f'{len(runs)} runs, {args.jobs} at a time on DDS domains '
-          f'{", ".join(map(str, domains.queue))}, bags in {os.path.join(out, "bags")}',
+          f'{", ".join(map(str, domains.queue))}, bags in {os.path.join(out, "bags")}'
+          + ("; the report's in-process study runs beside them" if full else ''),
           flush=True)
+    from auv_plant_sim.studies.report import bag_row
     progress = Progress(len(runs), 'paper_experiment runs', stream=sys.stdout, heartbeat=True)
+    read = {}
 
     def one(i):
         mode, sc = runs[i]
         domain = domains.get()
         try:
             bag, wall = run_one(args.preset, mode, sc, out, domain, args.storage,
-                                composed=not args.separate)
+                                composed=not args.separate, launcher=launcher)
         finally:
             domains.put(domain)
+        read[bag] = bag_row(bag)   # read while the other runs go
         dur = PAPER_SCENARIOS[sc].duration
         progress.advance(note=f'[{i + 1:2d}/{len(runs)}] {args.preset} {mode:10s} {sc:12s} '
                               f'{dur:4.0f} s sim in {wall:5.1f} s wall (domain {domain})')
         return bag
 
-    # Runs are independent (a ROS domain each); a run keeps about one core busy.
+    # Runs are independent (a ROS domain each); a run keeps about one core busy. The longest
+    # first, so that the last ones to end are short.
+    order = sorted(range(len(runs)), key=lambda i: -PAPER_SCENARIOS[runs[i][1]].duration)
     try:
         with progress, ThreadPoolExecutor(max_workers=args.jobs) as pool:
-            bags = list(pool.map(one, range(len(runs))))
+            done = dict(zip(order, pool.map(one, order)))
+            bags = [done[i] for i in range(len(runs))]
     except RuntimeError as e:   # a run that failed or did not finish: its log is named
         print(f'paper_experiment: {" ".join(str(e).split())}', file=sys.stderr)
+        if study is not None:
+            study[0].shutdown(cancel_futures=True)
         swap.abandon()
         return 1
     from auv_plant_sim.studies.report import write_report
-    elapsed = time.monotonic() - t_all
+    t_runs = time.monotonic() - t_all
+    print(f'runs done in {t_runs:.0f} s', flush=True)
+    parts = None
+    if study is not None:
+        with Heartbeat('the in-process study (claims, sensitivity, tables)',
+                       stream=sys.stdout):
+            parts = study[1].result()
+        study[0].shutdown()
+        print(f'the in-process study took {parts["wall_s"]:.0f} s ({parts["computed"]} '
+              f'closed loops in {parts["batches"]} batches), ended '
+              f'{time.monotonic() - t_all:.0f} s into the job', flush=True)
+    t_rep = time.monotonic()
     with Heartbeat('writing the report', stream=sys.stdout):
-        write_report(bags, out, robustness=not args.no_robustness,
-                     extra=f'Experiment wall time: {elapsed:.0f} s for {len(runs)} runs.')
-    print(f'done in {time.monotonic() - t_all:.0f} s; report: {os.path.join(out, "report.md")}')
+        write_report(bags, out, robustness=full, parts=parts, read=read,
+                     extra=f'Experiment wall time: {t_runs:.0f} s for {len(runs)} runs.')
+    print(f'report written in {time.monotonic() - t_rep:.1f} s; done in '
+          f'{time.monotonic() - t_all:.0f} s; report: {os.path.join(out, "report.md")}')
     swap.commit()
     return 0
 

@@ -9,7 +9,9 @@ definitions stored in each bag, so auv_interfaces need not be installed to make 
 Writes DIR/report.md, DIR/metrics.csv, DIR/metrics.json and DIR/fig*.png.
 """
 
+import copy
 import csv
+import functools
 import json
 import math
 import os
@@ -19,8 +21,8 @@ import numpy as np
 
 from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS, scenario_metrics
 
-__all__ = ['read_run', 'run_metrics', 'write_metrics', 'write_report', 'claims_section', 'main',
-           'COLUMNS']
+__all__ = ['bag_row', 'read_run', 'run_metrics', 'write_metrics', 'write_report', 'claims_section',
+           'study_parts', 'core_rows', 'robustness_rows', 'main', 'COLUMNS', 'SERIES_TOPICS']
 
 COLUMNS = [('rise_time', 'rise [s]'), ('settling_time', 'settle 2% [s]'),
            ('overshoot_pct', 'overshoot [%]'), ('steady_state_error', 'ss error [m]'),
@@ -40,18 +42,23 @@ def parse_name(path):
     return parts
 
 
+# The topics a run's series come from (controller_state and the others are not decoded).
+SERIES_TOPICS = ('state', 'depth_setpoint', 'delta_s_cmd')
+
+
 def read_run(path):
-    """Series of one bag: dict of numpy arrays on the state stamps (s of sim time)."""
+    """Series of one bag: dict of numpy arrays on the state stamps (s of sim time). Only the
+    messages of ``SERIES_TOPICS`` are decoded."""
     from pathlib import Path
 
     from rosbags.highlevel import AnyReader
 
     topics = {}
     with AnyReader([Path(path)]) as reader:
-        for conn, _, raw in reader.messages():
+        conns = [c for c in reader.connections
+                 if c.topic.rsplit('/', 1)[-1] in SERIES_TOPICS]
+        for conn, _, raw in reader.messages(connections=conns) if conns else ():
             name = conn.topic.rsplit('/', 1)[-1]
-            if name not in ('state', 'depth_setpoint', 'delta_s_cmd', 'controller_state'):
-                continue
             msg = reader.deserialize(raw, conn.msgtype)
             t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             # First message per stamp: in lockstep that is the answer the plant stepped with
@@ -188,39 +195,64 @@ def figures(runs, out, preset):
     return made
 
 
-def robustness_rows(preset='table1'):
-    """In-process runs with each plant coefficient x0.7 / x1.3 and all together (+10 m step
-    and sinusoid), gains fixed at the nominal tuning."""
+@functools.lru_cache(maxsize=1)
+def _paper_params():
+    from auv_depth_control.parameters.controller import CONTROLLER_PARAMS
+    from auv_depth_control.parameters.files import find_config
+    from auv_depth_control.parameters.schema import load_yaml_params
+    return load_yaml_params([find_config('paper.yaml')], 'depth_controller', CONTROLLER_PARAMS)
+
+
+def _paper_config(**overrides):
+    """``paper_controller_config(**overrides)`` with config/paper.yaml parsed once."""
+    from auv_depth_control.parameters.controller import controller_from_params
+    p = copy.deepcopy(_paper_params())
+    for k, v in overrides.items():
+        p[k.replace('__', '.')] = v
+    return controller_from_params(p)[0]
+
+
+def _robustness_cases(preset='table1'):
+    """[(row, scenario name, Case)] of ``robustness_rows``."""
     from auv_depth_control.model import model_from_preset
-    from auv_depth_control.parameters.controller import paper_controller_config
-    from auv_plant_sim.studies.scenarios import ROBUSTNESS_CASES, run_scenario
-    rows = []
+    from auv_plant_sim.studies.batch import Case
+    from auv_plant_sim.studies.scenarios import ROBUSTNESS_CASES
+    out = []
     base = model_from_preset(preset)
+    cfgs = {mode: _paper_config(mode=mode) for mode in ('fuzzy_lead', 'fuzzy', 'pid')}
     for case, scale in ROBUSTNESS_CASES.items():
         model = base.scaled(**scale)
-        for mode in ('fuzzy_lead', 'fuzzy', 'pid'):
-            cfg = paper_controller_config(mode=mode)
+        for mode, cfg in cfgs.items():
             r = {'preset': preset, 'case': case, 'mode': mode}
             for sc in ('step_pos', 'sinusoid'):
-                s = run_scenario(PAPER_SCENARIOS[sc], cfg, model)
-                m = scenario_metrics(PAPER_SCENARIOS[sc], s)
-                if sc == 'step_pos':
-                    r.update(overshoot_pct=m['overshoot_pct'], settling_time=m['settling_time'],
-                             max_abs_delta_s=m['max_abs_delta_s'])
-                else:
-                    r.update(rms_error=m['rms_error'], phase_lag_s=m['phase_lag_s'])
+                out.append((r, sc, Case(PAPER_SCENARIOS[sc], cfg, model)))
+    return out
+
+
+def robustness_rows(preset='table1', runs=None):
+    """In-process runs with each plant coefficient x0.7 / x1.3 and all together (+10 m step
+    and sinusoid), gains fixed at the nominal tuning. ``runs``: a ``sensitivity.Runs`` (the
+    batch path, exact engine: the numbers of ``run_scenario``, test_batch.py)."""
+    from auv_plant_sim.studies.sensitivity import Runs
+    todo = _robustness_cases(preset)
+    mets = (runs or Runs()).get([c for _, _, c in todo], exact=True)
+    rows = []
+    for (r, sc, _), m in zip(todo, mets):
+        if sc == 'step_pos':
+            r.update(overshoot_pct=m['overshoot_pct'], settling_time=m['settling_time'],
+                     max_abs_delta_s=m['max_abs_delta_s'])
             rows.append(r)
+        else:
+            r.update(rms_error=m['rms_error'], phase_lag_s=m['phase_lag_s'])
     return rows
 
 
-def core_rows(presets=('table1', 'paper_eq8_9')):
-    """In-process runs of the four paper scenarios for every mode on each preset, with the
-    default (table1) gains and with both loops re-tuned by Ziegler-Nichols for the preset."""
+def _core_cases(presets=('table1', 'paper_eq8_9')):
+    """[(row head, Case)] of ``core_rows``."""
     from auv_depth_control.model import model_from_preset
-    from auv_depth_control.parameters.controller import paper_controller_config
     from auv_depth_control.tuning import tune
-    from auv_plant_sim.studies.scenarios import run_scenario
-    rows = []
+    from auv_plant_sim.studies.batch import Case
+    out = []
     for preset in presets:
         zn = tune(preset)
         for tuning in ('table1 gains', 'Z-N for preset'):
@@ -230,12 +262,48 @@ def core_rows(presets=('table1', 'paper_eq8_9')):
                     for attr in ('kp', 'ki', 'kd', 'derivative_filter'):
                         over[f'{loop}.{attr}'] = float(getattr(g, attr))
             for mode in ('fuzzy_lead', 'fuzzy', 'pid'):
-                cfg = paper_controller_config(mode=mode, **over)
+                cfg = _paper_config(mode=mode, **over)
                 for sc, scen in PAPER_SCENARIOS.items():
-                    s = run_scenario(scen, cfg, model_from_preset(preset))
-                    rows.append({'preset': f'{preset} ({tuning})', 'mode': mode,
-                                 'scenario': sc, **scenario_metrics(scen, s)})
-    return rows
+                    out.append(({'preset': f'{preset} ({tuning})', 'mode': mode,
+                                 'scenario': sc}, Case(scen, cfg, model_from_preset(preset))))
+    return out
+
+
+def core_rows(presets=('table1', 'paper_eq8_9'), runs=None):
+    """In-process runs of the four paper scenarios for every mode on each preset, with the
+    default (table1) gains and with both loops re-tuned by Ziegler-Nichols for the preset.
+    ``runs``: a ``sensitivity.Runs`` (the batch path, exact engine)."""
+    from auv_plant_sim.studies.sensitivity import Runs
+    todo = _core_cases(presets)
+    mets = (runs or Runs()).get([c for _, c in todo], exact=True)
+    return [dict(head, **{k: v for k, v in m.items() if not k.startswith('last_')})
+            for (head, _), m in zip(todo, mets)]
+
+
+def study_parts(out, preset='table1', workers=1):
+    """Everything the full report computes in process, apart from the node runs: the
+    claims study (``sensitivity.run_space``; its figure and favourable overlay written into
+    ``out``), the core-simulator table and the robustness table, with every closed loop in
+    two batches (``sensitivity.Runs``). The main job runs this while the node runs go."""
+    import time
+
+    from auv_depth_control.model import model_from_preset
+    from auv_depth_control.parameters.controller import paper_controller_config
+    from auv_plant_sim.studies import sensitivity as sens
+    t0 = time.perf_counter()
+    runs = sens.Runs(workers)
+    runs.want([c for _, c in _core_cases()], exact=True)
+    runs.want([c for _, _, c in _robustness_cases()], exact=True)
+    space = sens.run_space(paper_controller_config(), model_from_preset(preset),
+                           workers=workers, cache_dir=os.path.join(out, 'cache'), runs=runs)
+    parts = {'space': space, 'core_rows': core_rows(runs=runs),
+             'robustness_rows': robustness_rows(runs=runs)}
+    fig = 'fig_claims_space.png'
+    sens.figure(space, os.path.join(out, fig))
+    sens.favourable_yaml(space['favourable']['point'], os.path.join(out, 'paper_favourable.yaml'))
+    parts.update(figure=fig, wall_s=time.perf_counter() - t0, batches=runs.batches,
+                 computed=runs.computed, workers=workers)
+    return parts
 
 
 def robustness_table(rows):
@@ -269,21 +337,20 @@ _CLAIM_RUNS = (('pid.project.step', 'pid', 'step_pos'), ('pid.project.sine', 'pi
                ('fuzzy_lead.dist', 'fuzzy_lead', 'disturbance'))
 
 
-def claims_section(rows, out, preset='table1', workers=2):
+def claims_section(rows, out, preset='table1', workers=2, parts=None):
     """The answer to the paper: its claims, their measures, this run's numbers and the
     verdicts, and how they depend on what the paper leaves unsaid (``sensitivity``: the grid
     study, its figure, the favourable variant and its cost). Numbers of config/paper.yaml come
     from this run's node runs (``rows``) where they exist, the rest from the core simulator.
+    ``parts``: ``study_parts`` already computed for ``out`` (else computed here).
     Returns (markdown lines, figure names)."""
     import time
 
-    from auv_depth_control.model import model_from_preset
-    from auv_depth_control.parameters.controller import paper_controller_config
     from auv_plant_sim.studies import claims as cl
     from auv_plant_sim.studies import sensitivity as sens
     t0 = time.perf_counter()
-    space = sens.run_space(paper_controller_config(), model_from_preset(preset),
-                           workers=workers, cache_dir=os.path.join(out, 'cache'))
+    study = study_parts(out, preset, workers) if parts is None else parts
+    space = study['space']
     m = space['paper']['metrics']
     by = {(r['mode'], r['scenario']): r for r in rows if r['preset'] == preset}
     source = {}
@@ -302,9 +369,7 @@ def claims_section(rows, out, preset='table1', workers=2):
     paper = cl.measure_claims(m)
     fav = cl.measure_claims(space['favourable']['metrics'])
     cs = sens.claim_space(space)
-    fig = 'fig_claims_space.png'
-    sens.figure(space, os.path.join(out, fig))
-    sens.favourable_yaml(space['favourable']['point'], os.path.join(out, 'paper_favourable.yaml'))
+    fig = study['figure']
     held = sum(1 for c in paper.values() if c['holds'])
     md = ["## The paper's claims: verdicts", '',
           f"Of the paper's six claims (its section 5), {held} hold as config/paper.yaml runs "
@@ -327,22 +392,35 @@ def claims_section(rows, out, preset='table1', workers=2):
           f'![{fig}]({fig})', '',
           f'Study: {space["runs"]} closed-loop runs, '
           + ('read from the cache (same code and inputs)' if space['cached']
-             else f'{space["wall_s"]:.1f} s on {workers} processes')
-          + f'; this section {time.perf_counter() - t0:.1f} s.', '']
+             else f'{space["wall_s"]:.1f} s')
+          + f'; with the tables below {study["computed"]} distinct runs in {study["batches"]} '
+          f'batches on {study["workers"]} process{"es" if study["workers"] > 1 else ""}, '
+          f'{study["wall_s"]:.1f} s (while the node runs went, in the main job); this '
+          f'section {time.perf_counter() - t0:.1f} s.', '']
     return md, [fig]
 
 
-def write_report(bags, out, robustness=False, extra='', claims=None, workers=2):
+def bag_row(bag, s=None):
+    """(the metrics row of one paper run's bag, its series ``s``: read when not given)."""
+    preset, mode, sc = parse_name(bag)
+    s = read_run(bag) if s is None else s
+    return {'preset': preset, 'mode': mode, 'scenario': sc, 'bag': bag,
+            'samples': int(len(s['t'])), **run_metrics(sc, s)}, s
+
+
+def write_report(bags, out, robustness=False, extra='', claims=None, workers=2, parts=None,
+                 read=None):
     """The report of the paper runs ``bags`` into ``out``. ``claims`` (default: with
-    ``robustness``, the full report) puts the verdicts on the paper's claims at the top."""
+    ``robustness``, the full report) puts the verdicts on the paper's claims at the top.
+    ``parts``: ``study_parts(out)`` computed beforehand (the main job computes it while the
+    node runs go); ``read``: {bag: (row, series)} of ``bag_row`` for bags already read."""
     os.makedirs(out, exist_ok=True)
+    read = read or {}
     runs, rows = {}, []
     for b in sorted(bags):
-        preset, mode, sc = parse_name(b)
-        s = read_run(b)
-        runs[(preset, mode, sc)] = s
-        rows.append({'preset': preset, 'mode': mode, 'scenario': sc, 'bag': b,
-                     'samples': int(len(s['t'])), **run_metrics(sc, s)})
+        row, s = read[b] if b in read else bag_row(b)
+        runs[(row['preset'], row['mode'], row['scenario'])] = s
+        rows.append(row)
     order = {m: i for i, m in enumerate(('fuzzy_lead', 'fuzzy', 'pid'))}
     sorder = {s: i for i, s in enumerate(PAPER_SCENARIOS)}
     rows.sort(key=lambda r: (r['preset'], sorder[r['scenario']], order.get(r['mode'], 9)))
@@ -351,8 +429,11 @@ def write_report(bags, out, robustness=False, extra='', claims=None, workers=2):
         figs += figures(runs, out, preset)
     write_metrics(rows, out)
     md = ['# Paper reproduction report', '']
-    if robustness if claims is None else claims:
-        cmd, cfigs = claims_section(rows, out, workers=workers)
+    full = robustness if claims is None else claims
+    if parts is None and (full or robustness):
+        parts = study_parts(out, workers=workers)
+    if full:
+        cmd, cfigs = claims_section(rows, out, workers=workers, parts=parts)
         md += cmd
         figs += cfigs
     md += ['## Metrics', '',
@@ -366,11 +447,11 @@ def write_report(bags, out, robustness=False, extra='', claims=None, workers=2):
                'equals the node runs step for step), on table1 and paper_eq8_9, with the '
                'default gains and with both PID loops re-tuned by Ziegler-Nichols for the '
                'preset (the fuzzy outer loop is never re-tuned).', '',
-               metrics_table(core_rows()), '',
+               metrics_table(parts['core_rows']), '',
                '## Robustness (in-process core simulator, gains fixed)', '',
                'Each plant coefficient scaled by 0.7 and 1.3, one at a time and all together, '
                'preset table1, default gains.', '',
-               robustness_table(robustness_rows()), '']
+               robustness_table(parts['robustness_rows']), '']
     md += ['## Figures', ''] + [f'![{f}]({f})' for f in figs if f != 'fig_claims_space.png'] \
         + ['']
     if extra:

@@ -120,30 +120,68 @@ def _metrics_job(job):
     return res
 
 
-def _run_cases(cases, workers, exact=False):
-    """Metrics of every case: grouped by duration, each group split over ``workers``;
-    ``exact``: the exact fuzzy engine, else its FuzzyTable."""
-    groups = {}
-    for i, c in enumerate(cases):
-        groups.setdefault(c.scenario.duration, []).append(i)
-    jobs, where = [], []
-    for idx in groups.values():
-        parts = max(1, min(workers, len(idx)))
-        for p in range(parts):
-            share = idx[p::parts]
-            jobs.append(([cases[i] for i in share], exact))
-            where.append(share)
-    prepare_tables(cases)   # built once, before the workers fork
-    if workers > 1 and len(jobs) > 1:
-        with multiprocessing.get_context('fork').Pool(workers) as pool:
+class Runs:
+    """The metrics of closed-loop cases, computed in as few batches as the study's
+    dependencies allow. ``want`` gathers cases (with their engine: exact, or the
+    ``FuzzyTable``); ``get`` runs every case gathered and not yet run in ONE batch per worker
+    (all durations, modes and both engines together: ``batch.run_batch`` steps each case
+    elementwise, so its numbers are those of any other batch), then returns the metrics of
+    the cases asked for. A case is run once (keyed by its full repr and engine; a PID case
+    has no fuzzy engine, so its engine flag does not count)."""
+
+    def __init__(self, workers=1):
+        self.workers = workers
+        self.done = {}
+        self.wanted = {}
+        self.batches = 0     # batch runs made (one per worker and ``get`` that ran cases)
+        self.computed = 0    # cases run
+
+    @staticmethod
+    def _key(case, exact):
+        return repr(case), bool(exact) and case.config.mode != 'pid'
+
+    def want(self, cases, exact=False):
+        for c in cases:
+            k = self._key(c, exact)
+            if k not in self.done:
+                self.wanted[k] = (c, k[1])
+        return self
+
+    def get(self, cases, exact=False):
+        self.want(cases, exact)
+        if self.wanted:
+            todo = list(self.wanted.items())
+            self.wanted = {}
+            mets = _run_jobs([c for _, (c, _) in todo], [e for _, (_, e) in todo],
+                             self.workers)
+            self.batches += min(self.workers, len(todo))
+            self.computed += len(todo)
+            self.done.update((k, m) for (k, _), m in zip(todo, mets))
+        return [self.done[self._key(c, exact)] for c in cases]
+
+
+def _run_jobs(cases, exact, workers):
+    """Metrics of every case (``exact``: one flag per case), the cases split over
+    ``workers`` processes, one batch each."""
+    parts = max(1, min(workers, len(cases)))
+    jobs = [([cases[i] for i in range(p, len(cases), parts)],
+             [exact[i] for i in range(p, len(cases), parts)]) for p in range(parts)]
+    prepare_tables([c for c, e in zip(cases, exact) if not e])   # before the workers fork
+    if parts > 1:
+        with multiprocessing.get_context('fork').Pool(parts) as pool:
             results = pool.map(_metrics_job, jobs)
     else:
         results = [_metrics_job(j) for j in jobs]
     out = [None] * len(cases)
-    for share, res in zip(where, results):
-        for i, m in zip(share, res):
-            out[i] = m
+    for p, res in enumerate(results):
+        out[p::parts] = res
     return out
+
+
+def _run_cases(cases, workers, exact=False):
+    """Metrics of every case (one batch per worker); ``exact``: the exact fuzzy engine, else
+    its FuzzyTable."""
+    return Runs(workers).get(cases, exact)
 
 
 def _point_metrics(point, got, robust=None):
@@ -211,11 +249,32 @@ def _digest(base, model, workers_free_inputs):
     return h.hexdigest()[:20]
 
 
-def run_space(base, model, workers=1, cache_dir=None):
+_MODES = (('fuzzy_lead', 'fuzzy_lead', 'project'), ('pid', 'pid', 'project'),
+          ('pid_textbook', 'pid', 'textbook'))
+
+
+def _exact_keys(points):
+    """The fuzzy runs of ``points`` that are rerun with the exact engine."""
+    return sorted({k for p in points for k in _keys(p).values() if k[1] != 'pid'}, key=repr)
+
+
+def _cross(fav):
+    """The favourable controller on the paper's own sinusoid."""
+    return dict(fav, sine_amplitude=PAPER_POINT['sine_amplitude'],
+                sine_period=PAPER_POINT['sine_period'])
+
+
+def run_space(base, model, workers=1, cache_dir=None, runs=None):
     """The study: every panel point's claims, the favourable variant and the robustness at
     the paper's point and at it. ``base``: the paper's DualLoopConfig; ``model``: its plant.
     Returns a JSON-able dict; with ``cache_dir`` a result for the same inputs (code, base,
-    model, grid) is read back instead of recomputed."""
+    model, grid) is read back instead of recomputed. ``runs``: a ``Runs`` to share (cases
+    the caller ``want``s there are run in the study's first batch).
+
+    Two batches: (1) the grid (FuzzyTable), the paper's point with the exact engine and its
+    plant cases; (2) once the grid has ranked the points, for the two candidates of the
+    favourable variant (the grid's best and the panels' bests combined) every run the
+    favourable variant needs, so that the second batch is the last whichever wins."""
     t0 = time.perf_counter()
     digest = _digest(base, model, (PAPER_POINT, PANELS))
     path = os.path.join(cache_dir, f'sensitivity-{digest}.json') if cache_dir else None
@@ -231,7 +290,15 @@ def run_space(base, model, workers=1, cache_dir=None):
     for p in points:
         for key in _keys(p).values():
             owner.setdefault(key, p)
-    mets = _run_cases([_case(base, model, owner[k], k) for k in keys], workers)
+    runs = runs or Runs(workers)
+    # Batch 1: the grid, and what the paper's point needs whatever the grid says.
+    grid = [_case(base, model, owner[k], k) for k in keys]
+    runs.want(grid)
+    runs.want([_case(base, model, owner[k], k) for k in _exact_keys([PAPER_POINT])],
+              exact=True)
+    rc, rt = _robust_cases(base, model, PAPER_POINT, _MODES)
+    runs.want(rc)
+    mets = runs.get(grid)
     got = dict(zip(keys, mets))
     table = []
     for p in points:
@@ -247,9 +314,17 @@ def run_space(base, model, workers=1, cache_dir=None):
         top = max(rows, key=lambda r: r['rank'])['point']
         combo[x], combo[y] = top[x], top[y]
     extra = [k for k in _keys(combo).values() if k not in got]
+    extra_cases = [_case(base, model, combo, k) for k in extra]
+    # Batch 2: combo's own runs, and for both candidates what the favourable one needs.
+    runs.want(extra_cases)
+    for cand in (best['point'], combo):
+        runs.want([_case(base, model, owner.get(k, cand), k)
+                   for k in _exact_keys([PAPER_POINT, cand])], exact=True)
+        cross = _cross(cand)
+        runs.want([_case(base, model, cross, k) for k in _keys(cross).values()], exact=True)
+        runs.want(_robust_cases(base, model, cand, _MODES)[0])
     if extra:
-        got.update(zip(extra, _run_cases([_case(base, model, combo, k) for k in extra],
-                                         workers)))
+        got.update(zip(extra, runs.get(extra_cases)))
     mc = _point_metrics(combo, got)
     cc = measure_claims(mc)
     if _rank(cc, mc, combo) > tuple(best['rank']):
@@ -259,24 +334,19 @@ def run_space(base, model, workers=1, cache_dir=None):
     # The paper's and the favourable points again with the exact fuzzy engine: the table's
     # bilinear surface is smoother than the engine near e = de = 0, enough to hide the fin's
     # limit cycle at high gains (test_batch.py). Their numbers below are exact.
-    exact = sorted({k for p in (PAPER_POINT, fav) for k in _keys(p).values() if k[1] != 'pid'},
-                   key=repr)
-    got.update(zip(exact, _run_cases([_case(base, model, owner.get(k, fav), k)
-                                      for k in exact], workers, exact=True)))
+    exact = _exact_keys([PAPER_POINT, fav])
+    got.update(zip(exact, runs.get([_case(base, model, owner.get(k, fav), k) for k in exact],
+                                   exact=True)))
     # The favourable controller on the paper's own sinusoid (what it costs there).
-    cross = dict(fav, sine_amplitude=PAPER_POINT['sine_amplitude'],
-                 sine_period=PAPER_POINT['sine_period'])
+    cross = _cross(fav)
     ck = _keys(cross)
     more = [k for k in ck.values() if k not in got or k[1] != 'pid']
     if more:
-        got.update(zip(more, _run_cases([_case(base, model, cross, k) for k in more],
-                                        workers, exact=True)))
+        got.update(zip(more, runs.get([_case(base, model, cross, k) for k in more],
+                                      exact=True)))
     extra += more
-    modes = (('fuzzy_lead', 'fuzzy_lead', 'project'), ('pid', 'pid', 'project'),
-             ('pid_textbook', 'pid', 'textbook'))
-    rc, rt = _robust_cases(base, model, PAPER_POINT, modes)
-    fc, ft = _robust_cases(base, model, fav, modes)
-    rm = _run_cases(rc + fc, workers)
+    fc, ft = _robust_cases(base, model, fav, _MODES)
+    rm = runs.get(rc + fc)
     robust_paper, robust_fav = _robust_rows(rt, rm[:len(rc)]), _robust_rows(ft, rm[len(rc):])
     paper_m = _point_metrics(PAPER_POINT, got, robust_paper)
     fav_m = _point_metrics(fav, got, robust_fav)
