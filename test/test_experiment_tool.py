@@ -72,7 +72,7 @@ def test_paper_runs_are_unchanged(monkeypatch):
     assert sc is PAPER_SCENARIOS['sinusoid']
     assert files == [find_config('paper.yaml'), find_config('sim_lockstep.yaml')]
     assert seen['k'] == {'plant': {'model.preset': 'paper_eq8_9'},
-                         'controller': {'mode': 'pid'}, 'composed': True}
+                         'controller': {'mode': 'pid'}, 'composed': True, 'launcher': None}
 
 
 def test_experiment_runs_an_overlay_and_a_scenario_file_through_the_nodes(tmp_path,
