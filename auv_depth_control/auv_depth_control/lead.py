@@ -3,8 +3,6 @@
 from dataclasses import dataclass
 import math
 
-from scipy.signal import cont2discrete
-
 from auv_depth_control.backend import SCALAR
 from auv_depth_control.exceptions import ConfigError
 
@@ -43,6 +41,9 @@ class LeadCompensator:
             raise ConfigError(f'dt: must be > 0, got {dt}')
         self.config, self.dt = config, float(dt)
         k, t, a = config.gain, config.time_constant, config.alpha
+        # scipy.signal imported here: it costs about 2 s of CPU to import, and every process
+        # that loads the controller would pay it at start-up (the lead is built once).
+        from scipy.signal import cont2discrete
         num, den, _ = cont2discrete(([k * t, k], [a * t, 1.0]), self.dt, method='bilinear')
         num = num.ravel()
         self.b0, self.b1 = float(num[0] / den[0]), float(num[1] / den[0])
