@@ -2,8 +2,16 @@
 # The project's test command:  bash scripts/test.sh [pytest arguments]
 # (paths in the arguments are relative to the repo root).
 # Sets up (quick when nothing changed), sources the environment and runs pytest, whose
-# configuration is in the root setup.cfg. pytest's exit code is this script's; exit 5
-# (no tests collected) is a failure too.
+# configuration is in the root setup.cfg, in two rounds:
+#   1. every test but the `timing` ones on AUV_TEST_WORKERS pytest-xdist workers (default: one
+#      per CPU; 0 = in this process). Most tests wait on DDS discovery and on processes, so
+#      the workers overlap that waiting. Each worker takes its own block of 10 ROS domains
+#      (test/ros_helpers.py: ROS_DOMAIN_ID=D gives worker k D+10k..D+10k+9, or set the block
+#      starts with AUV_TEST_DOMAINS=A,B,...), so workers never see each other.
+#   2. the `timing` tests (they bound a wall-clock latency), alone, in this process.
+# With -m among the arguments the selection is yours: one round, on the workers.
+# The exit code is the first failing round's; exit 5 (no tests collected) is a failure too,
+# unless only the timing round found none.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
@@ -23,8 +31,33 @@ for m in "${CORE_MODULES[@]}"; do mypy_args+=(-m "$m"); done
 mypy --config-file setup.cfg "${mypy_args[@]}" > /dev/null \
   || { mypy --config-file setup.cfg "${mypy_args[@]}"; exit 1; }
 
+workers=${AUV_TEST_WORKERS:-$(nproc)}
+xdist=()
+if [ "$workers" -gt 0 ]; then xdist=(-n "$workers" --dist worksteal); fi
+
+own_marks=0
+own_paths=0
+for a in "$@"; do
+  case "$a" in -m|-m*) own_marks=1 ;; esac
+  if [ -e "${a%%::*}" ]; then own_paths=1; fi
+done
+# The timing round collects only the files that hold timing tests (unless paths are given).
+timing_files=()
+if [ "$own_paths" -eq 0 ]; then
+  mapfile -t timing_files < <(grep -l -E 'pytest\.mark\.timing' \
+    test/test_*.py auv_plant_sim/test/test_*.py auv_depth_control/test/test_*.py)
+fi
+
 status=0
-python -m pytest "$@" || status=$?
+if [ "$own_marks" -eq 1 ]; then
+  python -m pytest "${xdist[@]}" "$@" || status=$?
+else
+  python -m pytest "${xdist[@]}" -m 'not timing' "$@" || status=$?
+  timing=0
+  python -m pytest -m timing "$@" "${timing_files[@]}" || timing=$?
+  if [ "$timing" -eq 5 ] && [ "$status" -ne 5 ]; then timing=0; fi   # none among the paths
+  if [ "$status" -eq 0 ]; then status=$timing; fi
+fi
 if [ "$status" -eq 5 ]; then
   echo "test.sh: pytest collected no tests (exit 5): that is a failure" >&2
 fi

@@ -4,26 +4,11 @@ Each test gets a ROS_DOMAIN_ID of its own and a private rclpy Context, so tests 
 each other's traffic nor use the default context.
 """
 
-import itertools
-import os
-
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-
-# With ROS_DOMAIN_ID=D set, the tests take their domains from D .. D+9 in turn, so two runs
-# side by side on one host (two users, two checkouts) stay apart when given ids 10 apart.
-# Unset: domains 100..199, offset by the pid for runs side by side.
-_ENV_DOMAIN = os.environ.get('ROS_DOMAIN_ID', '').strip()
-_domains = itertools.count(0 if _ENV_DOMAIN else (os.getpid() % 50) * 2)
-
-
-def next_domain_id():
-    n = next(_domains)
-    if _ENV_DOMAIN:
-        return (int(_ENV_DOMAIN) + n % 10) % 233
-    return 100 + n % 100
+from ros_helpers import next_domain_id
 
 
 @pytest.fixture

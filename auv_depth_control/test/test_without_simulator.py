@@ -9,6 +9,8 @@ import subprocess
 import sys
 import textwrap
 
+from ros_helpers import next_domain_id
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 YAML = os.path.join(HERE, '..', 'config', 'autopilot.yaml')   # the package's own
 
@@ -60,8 +62,7 @@ PROGRAM = textwrap.dedent("""
 
 def test_controller_and_setpoint_run_without_the_simulator():
     """Blocked simulator: both nodes start, and setpoints and commands flow over DDS."""
-    env_domain = os.environ.get('ROS_DOMAIN_ID', '').strip()
-    domain = (int(env_domain) + 9) % 233 if env_domain else 200 + os.getpid() % 30
+    domain = next_domain_id()   # this test process's block (test/ros_helpers.py)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     r = subprocess.run([sys.executable, '-c', PROGRAM, YAML, str(domain)], env=env,
                        capture_output=True, text=True, timeout=120)
