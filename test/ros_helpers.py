@@ -3,6 +3,7 @@
 import hashlib
 import itertools
 import os
+import signal
 import subprocess
 import time
 
@@ -96,8 +97,17 @@ def params_args(*files, overrides=()):
 
 
 def stop_processes(procs, timeout=10.0):
-    """SIGTERM every process still running, then wait for each (SIGKILL after ``timeout`` s)."""
+    """SIGTERM every process still running, then wait for each (SIGKILL after ``timeout`` s).
+    A process started with ``start_new_session=True`` (e.g. ``ros2 launch``) is a group
+    leader: its whole group is killed at the end, so no child it started outlives the test
+    (a launch killed on the timeout leaves its nodes running otherwise)."""
+    leaders = set()
     for p in procs:
+        try:
+            if os.getpgid(p.pid) == p.pid:
+                leaders.add(p.pid)
+        except ProcessLookupError:
+            pass
         if p.poll() is None:
             p.terminate()
     for p in procs:
@@ -105,3 +115,9 @@ def stop_processes(procs, timeout=10.0):
             p.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             p.kill()
+            p.wait()
+    for pgid in leaders:
+        try:
+            os.killpg(pgid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass

@@ -1,6 +1,6 @@
 """compose: the nodes in one process run the lockstep step for step as separate processes do.
 
-Family "composition equals separate processes": the same 40 s lockstep run (autopilot.yaml +
+Family "composition equals separate processes": the same 30 s lockstep run (autopilot.yaml +
 sim_lockstep.yaml) once through ``compose --nodes plant controller setpoint recorder`` and once
 through the three executables, each started from the path ``ros2 run`` uses, a probe in the
 test process taking state and delta_s_cmd (a lockstep participant: the plant waits for it,
@@ -23,7 +23,7 @@ from test_lockstep import check_against_core, Probe
 from auv_depth_control.runtime import make_executor
 from auv_plant_sim import compose
 
-DURATION = 40.0
+DURATION = 30.0   # as test_lockstep's: the step is held from 21.5 s on (40 s before)
 STEPS = int(DURATION * 50) + 1
 
 

@@ -38,7 +38,11 @@ from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
 from auv_plant_sim.plant_sim_node import PlantSimNode
 from auv_plant_sim.studies.scenarios import run_scenario, Scenario, scenario_metrics
 
-DURATION = 40.0
+# 30 s: the +10 m step is inside 5 cm from 21.5 s on (the core run of each mode tested here,
+# ideal and default actuator), so the final check holds with 8 s to spare; the step-for-step
+# equality with the core covers the transient, which ends by then (40 s before: no check
+# needed the last 10 s).
+DURATION = 30.0
 
 
 class Probe(Node):

@@ -11,6 +11,9 @@ import pytest
 from ros_helpers import REPO
 
 PACKAGES = ('auv_depth_control', 'auv_plant_sim')
+# The subset colcon runs of each package (-k): one small file of its own tests (it was
+# 'pid or remus', some hundred tests; what is tested is that they run and are counted).
+SUBSET = {'auv_depth_control': 'test_pid_textbook', 'auv_plant_sim': 'test_wave_filter'}
 
 
 @pytest.mark.parametrize('package', PACKAGES)
@@ -24,7 +27,7 @@ def test_colcon_test_runs_and_counts_the_package_tests(package, tmp_path, domain
         'test', '--packages-select', package,
         '--base-paths', 'auv_interfaces', 'auv_plant_sim', 'auv_depth_control',
         '--build-base', str(tmp_path / 'build'), '--install-base', os.path.join(REPO, 'install'),
-        '--test-result-base', str(results), '--pytest-args', '-k', 'pid or remus'],
+        '--test-result-base', str(results), '--pytest-args', '-k', SUBSET[package]],
         cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     r = subprocess.run(colcon + ['test-result', '--test-result-base', str(results)],

@@ -5,9 +5,12 @@ Every step of every lockstep topic is in the bag: /clock, state, depth_setpoint,
 and controller_state each hold every stamp 0, 0.02, ..., DURATION (counted by stamp, once
 each). Before the fix 4.8-6.3 % of the steps were missing in a 10 min run (the plant waited
 only for the controller; the recorder fell behind and the publishers' history overwrote what
-it had not taken yet). ``AUV_RECORDING_DURATION`` sets the simulated time (CI: 60 s; the
-closing note's figure: 600 s). A finished run ends cleanly: no command stamped after the
-plant stopped (before: the controller's watchdog sent failsafe commands at the final stamp).
+it had not taken yet). ``AUV_RECORDING_DURATION`` sets the simulated time (default 20 s; the
+closing note's figure: 600 s). 20 s is enough to fail without the fix: run with the plant not
+waiting for the recorder (``sim.recorders:=''``, the old behaviour), 20 s lost 68.7 % of the
+steps on this machine at load 25 (11 % in 60 s as first measured: some 110 steps a topic in
+20 s). A finished run ends cleanly: no command stamped after the plant stopped (before: the
+controller's watchdog sent failsafe commands at the final stamp).
 """
 
 import os
@@ -24,7 +27,7 @@ from rosbags.highlevel import AnyReader
 
 from auv_depth_control.bag.storage import read_lockstep_status
 
-DURATION = float(os.environ.get('AUV_RECORDING_DURATION', '60'))
+DURATION = float(os.environ.get('AUV_RECORDING_DURATION', '20'))
 STEPS = int(round(DURATION * 50)) + 1
 LOCKSTEP_TOPICS = ('/clock', '/state', '/depth_setpoint', '/delta_s_cmd', '/controller_state')
 
