@@ -14,9 +14,11 @@ Families:
 import json
 import os
 import subprocess
+import sys
 
 from ament_index_python.packages import get_package_prefix
 import pytest
+from ros_helpers import REPO
 import yaml
 
 from auv_depth_control.exceptions import ConfigError
@@ -24,6 +26,12 @@ from auv_depth_control.parameters.files import find_config
 from auv_plant_sim.studies import experiment
 from auv_plant_sim.studies.scenario_files import load_scenarios, scenarios_from_dict
 from auv_plant_sim.studies.scenarios import PAPER_SCENARIOS
+
+sys.path.insert(0, os.path.join(REPO, 'tools'))
+from check_golden import compare, GOLDEN  # noqa: E402
+
+with open(GOLDEN) as f:
+    GOLDEN_RUNS = json.load(f)
 
 SCENARIOS = {'scenarios': {'dive_3': {
     'description': '0 -> 3 m', 'duration': 4.0, 'initial_depth': 0.0,
@@ -114,17 +122,16 @@ def test_experiment_refuses_an_unknown_scenario(tmp_path, capsys):
 
 
 def test_separate_processes_give_the_paper_run_of_the_composed_one(tmp_path, domain_id):
-    """paper_experiment --separate (one process per node, as ros2 run starts them) and the
-    default composed run: the same golden metrics, to the digit."""
+    """paper_experiment --separate (one process per node, as ros2 run starts them) gives the
+    default composed run's metrics, to the digit: the golden ones (test/golden/, written by
+    the composed main job and checked against a composed node run by test_paper_golden), so
+    the composed 120 s run is not repeated here."""
     exe = os.path.join(get_package_prefix('auv_plant_sim'), 'lib', 'auv_plant_sim',
                        'paper_experiment')
-    got = {}
-    for flag in ([], ['--separate']):
-        out = tmp_path / ('separate' if flag else 'composed')
-        r = subprocess.run([exe, '--out', str(out), '--modes', 'pid', '--scenarios',
-                            'step_pos', '--no-robustness', '--domain-base', str(domain_id)]
-                           + flag, capture_output=True, text=True, timeout=300)
-        assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
-        (row,) = json.loads((out / 'metrics.json').read_text())
-        got[bool(flag)] = {k: v for k, v in row.items() if k != 'bag'}
-    assert got[True] == got[False]
+    out = tmp_path / 'separate'
+    r = subprocess.run([exe, '--out', str(out), '--modes', 'pid', '--scenarios', 'step_pos',
+                        '--no-robustness', '--domain-base', str(domain_id), '--separate'],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    got = json.loads((out / 'metrics.json').read_text())
+    assert compare(GOLDEN_RUNS, got, runs=[('table1', 'pid', 'step_pos')]) == []
