@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, stop_processes, wait_for
 from rosbags.rosbag2 import Reader
-from test_lockstep import check_against_core, Probe
+from test_lockstep import check_against_core, Probe, STATE_READERS
 
 from auv_depth_control.runtime import make_executor
 from auv_plant_sim import compose
@@ -72,11 +72,12 @@ def test_composed_lockstep_equals_separate_processes(ros_context, domain_id, tmp
     bag = tmp_path / 'bag'
     composed = _run(ros_context, domain_id, tmp_path, [
         [executable('auv_plant_sim', 'compose'), '--nodes', 'plant', 'controller', 'setpoint',
-         'recorder', '--record-args', '-o', str(bag), '-s', 'mcap', '--use-sim-time']], 3)
+         'recorder', '--record-args', '-o', str(bag), '-s', 'mcap', '--use-sim-time']],
+        STATE_READERS + 1)   # and the composed recorder
     separate = _run(ros_context, domain_id, tmp_path, [
         [executable('auv_depth_control', 'setpoint')],
         [executable('auv_depth_control', 'depth_controller')],
-        [executable('auv_plant_sim', 'plant_sim')]], 2)
+        [executable('auv_plant_sim', 'plant_sim')]], STATE_READERS)
     for c, s in zip(composed, separate):
         assert len(c) >= STEPS - 1, len(c)
         n = min(len(c), len(s))

@@ -95,6 +95,12 @@ class Probe(Node):
 # stern plane's since issue 10: 0.4 rad, 0.5 rad/s, 0.1 s lag).
 IDEAL_ACTUATOR = ('plant_sim:actuator.limit:=0.0', 'plant_sim:actuator.rate_limit:=0.0',
                   'plant_sim:actuator.time_constant:=0.0')
+# Readers of state the plant waits for (sim.wait_for_subscribers), counted on its own
+# publisher: the controller, the controller's source probe (sources.py: its own node) and the
+# test's probe. With fewer, a loaded machine let the plant start before its publisher had
+# matched the probe: the probe, though a lockstep participant, lost the first steps (the
+# participant's "matched" is what it sees, not what the plant's publisher sees).
+STATE_READERS = 3
 
 
 def _load(files, node, specs, overrides):
@@ -142,7 +148,8 @@ def check_against_core(t, depth, delta, files, duration, mode, overrides=()):
 def test_three_nodes_in_one_process_match_core(ros_context, mode):
     """In one process, the lockstep run equals the core simulator's run step for step."""
     over = [*IDEAL_ACTUATOR, f'plant_sim:sim.duration:={DURATION}',
-            f'depth_controller:mode:={mode}', 'plant_sim:sim.wait_for_subscribers:=2',
+            f'depth_controller:mode:={mode}',
+            f'plant_sim:sim.wait_for_subscribers:={STATE_READERS}',
             f'plant_sim:sim.recorders:={Probe.NAME}']
     args = params_args(AUTOPILOT_YAML, LOCKSTEP_YAML, overrides=over)
     executor = make_executor(ros_context)   # as the nodes' own main spins them
@@ -177,7 +184,8 @@ def test_three_processes_close_the_loop_over_dds(ros_context, executor, domain_i
     """Each node in its own process, started as `ros2 run` would: the same run over DDS."""
     executor = make_executor(ros_context)   # EventsExecutor: the probe must keep up
     over = [*IDEAL_ACTUATOR, f'plant_sim:sim.duration:={DURATION}',
-            'plant_sim:sim.wait_for_subscribers:=2', f'plant_sim:sim.recorders:={Probe.NAME}']
+            f'plant_sim:sim.wait_for_subscribers:={STATE_READERS}',
+            f'plant_sim:sim.recorders:={Probe.NAME}']
     args = params_args(AUTOPILOT_YAML, LOCKSTEP_YAML, overrides=over)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
