@@ -13,7 +13,7 @@ from ros_helpers import REPO
 PACKAGES = ('auv_depth_control', 'auv_plant_sim')
 # The subset colcon runs of each package (-k): one small file of its own tests (it was
 # 'pid or remus', some hundred tests; what is tested is that they run and are counted).
-SUBSET = {'auv_depth_control': 'test_pid_textbook', 'auv_plant_sim': 'test_wave_filter'}
+SUBSET = {'auv_depth_control': 'test_pid_textbook', 'auv_plant_sim': 'test_metrics'}
 
 
 @pytest.mark.parametrize('package', PACKAGES)
