@@ -87,6 +87,26 @@ def wait_for(condition, timeout, executor=None, step=0.05):
     return True
 
 
+def wait_while_progressing(condition, progress, stall, executor=None, step=0.05):
+    """``wait_for`` without a wall-clock bound on the whole: spin (or poll) until
+    ``condition()``, failing only when ``progress()`` (e.g. the plant's simulated time, the
+    probe's sample count) has not changed for ``stall`` s on the steady clock. A loaded
+    machine makes a run slow, not wrong; a stuck run still fails. Returns whether the
+    condition came true."""
+    last, since = progress(), time.monotonic()
+    while not condition():
+        now = progress()
+        if now != last:
+            last, since = now, time.monotonic()
+        elif time.monotonic() - since > stall:
+            return False
+        if executor is not None:
+            executor.spin_once(timeout_sec=step)
+        else:
+            time.sleep(step)  # nothing to spin: the condition is another process's
+    return True
+
+
 def params_args(*files, overrides=()):
     args = ['--ros-args']
     for f in files:

@@ -16,7 +16,14 @@ import subprocess
 from ament_index_python.packages import get_package_prefix
 import numpy as np
 import pytest
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, stop_processes, wait_for
+from ros_helpers import (
+    AUTOPILOT_YAML,
+    LOCKSTEP_YAML,
+    params_args,
+    stop_processes,
+    wait_for,
+    wait_while_progressing,
+)
 from rosbags.rosbag2 import Reader
 from test_lockstep import check_against_core, Probe, STATE_READERS
 
@@ -54,7 +61,9 @@ def _run(ros_context, domain_id, tmp_path, commands, subscribers):
             procs.append(subprocess.Popen(cmd + args, env=env, stdout=log,
                                           stderr=subprocess.STDOUT))
         last = procs[-1]
-        assert wait_for(lambda: last.poll() is not None, 120.0, executor), 'run did not finish'
+        # No bound on the run's wall time: it fails when the probe gets no step for 120 s.
+        assert wait_while_progressing(lambda: last.poll() is not None,
+                                      lambda: len(probe.state), 120.0, executor), 'run stalled'
         assert last.returncode == 0, (tmp_path / f'proc{len(procs) - 1}.log').read_text()
         wait_for(lambda: len(probe.cmd) >= len(probe.state), 2.0, executor)
     finally:

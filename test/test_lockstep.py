@@ -21,7 +21,14 @@ import pytest
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, stop_processes, wait_for
+from ros_helpers import (
+    AUTOPILOT_YAML,
+    LOCKSTEP_YAML,
+    params_args,
+    stop_processes,
+    wait_for,
+    wait_while_progressing,
+)
 from std_msgs.msg import Header
 
 from auv_depth_control.controller_node import DepthControllerNode
@@ -160,8 +167,10 @@ def test_three_nodes_in_one_process_match_core(ros_context, mode):
     try:
         for n in [probe] + nodes:
             executor.add_node(n)
-        assert wait_for(lambda: nodes[2].done, 120.0, executor), \
-            f'lockstep run did not finish: t = {nodes[2].plant.t} s'
+        # No bound on the run's wall time (slow under load is not wrong): 60 s without a step.
+        assert wait_while_progressing(lambda: nodes[2].done, lambda: nodes[2].plant.t, 60.0,
+                                      executor), \
+            f'lockstep run stalled: t = {nodes[2].plant.t} s'
         wait_for(lambda: len(probe.cmd) >= len(probe.state), 2.0, executor)
     finally:
         for n in [probe] + nodes:
@@ -201,7 +210,8 @@ def test_three_processes_close_the_loop_over_dds(ros_context, executor, domain_i
                                           stdout=log, stderr=subprocess.STDOUT))
         plant = procs[2]
         t0 = time.monotonic()
-        finished = wait_for(lambda: plant.poll() is not None, 90.0, executor)
+        finished = wait_while_progressing(lambda: plant.poll() is not None,
+                                          lambda: len(probe.state), 120.0, executor)
         wall = time.monotonic() - t0
         assert finished, 'plant did not finish the run'
         assert plant.returncode == 0, (tmp_path / 'plant_sim.log').read_text()
