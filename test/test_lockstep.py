@@ -103,11 +103,10 @@ class Probe(Node):
 IDEAL_ACTUATOR = ('plant_sim:actuator.limit:=0.0', 'plant_sim:actuator.rate_limit:=0.0',
                   'plant_sim:actuator.time_constant:=0.0')
 # Readers of state the plant waits for (sim.wait_for_subscribers), counted on its own
-# publisher: the controller, the controller's source probe (sources.py: its own node) and the
-# test's probe. With fewer, a loaded machine let the plant start before its publisher had
-# matched the probe: the probe, though a lockstep participant, lost the first steps (the
-# participant's "matched" is what it sees, not what the plant's publisher sees).
-STATE_READERS = 3
+# publisher: the controller (its source probe counts on the controller's own subscription since
+# the hperf merge; before, it was a third reader) and the test's probe. Too few let a loaded
+# plant start before its publisher had matched the probe, which then lost the first steps.
+STATE_READERS = 2
 
 
 def _load(files, node, specs, overrides):

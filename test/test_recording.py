@@ -65,11 +65,11 @@ def test_lockstep_recording_with_two_extra_readers_loses_nothing(tmp_path, domai
         logs.append(log)
         return subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
 
-    # Five readers of state: the controller and its source probe, the recorder, the two extras
-    # (with 4, loaded, the plant started before its publisher had matched the recorder, whose
-    # own side was matched: the first 6 states were lost).
+    # Every reader of state: the controller, the recorder, the two extras (when the controller's
+    # source probe was a fifth reader, 4 let a loaded plant start before its publisher had
+    # matched the recorder: the first 6 states were lost).
     args = params_args(AUTOPILOT_YAML, LOCKSTEP_YAML, overrides=[
-        f'plant_sim:sim.duration:={DURATION}', 'plant_sim:sim.wait_for_subscribers:=5',
+        f'plant_sim:sim.duration:={DURATION}', 'plant_sim:sim.wait_for_subscribers:=4',
         'plant_sim:sim.recorders:=recorder'])
     # The recorder at the lowest CPU priority: on this 2-core machine it then falls behind
     # the other five processes (before the fix: 11 % of the steps lost in 60 s).
