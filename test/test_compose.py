@@ -1,6 +1,6 @@
 """compose: the nodes in one process run the lockstep step for step as separate processes do.
 
-Family "composition equals separate processes": the same 40 s lockstep run (autopilot.yaml +
+Family "composition equals separate processes": the same 30 s lockstep run (autopilot.yaml +
 sim_lockstep.yaml) once through ``compose --nodes plant controller setpoint recorder`` and once
 through the three executables, each started from the path ``ros2 run`` uses, a probe in the
 test process taking state and delta_s_cmd (a lockstep participant: the plant waits for it,
@@ -16,14 +16,21 @@ import subprocess
 from ament_index_python.packages import get_package_prefix
 import numpy as np
 import pytest
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, stop_processes, wait_for
+from ros_helpers import (
+    AUTOPILOT_YAML,
+    LOCKSTEP_YAML,
+    params_args,
+    stop_processes,
+    wait_for,
+    wait_while_progressing,
+)
 from rosbags.rosbag2 import Reader
-from test_lockstep import check_against_core, Probe
+from test_lockstep import check_against_core, Probe, STATE_READERS
 
 from auv_depth_control.runtime import make_executor
 from auv_plant_sim import compose
 
-DURATION = 40.0
+DURATION = 30.0   # as test_lockstep's: the step is held from 21.5 s on (40 s before)
 STEPS = int(DURATION * 50) + 1
 
 
@@ -54,7 +61,9 @@ def _run(ros_context, domain_id, tmp_path, commands, subscribers):
             procs.append(subprocess.Popen(cmd + args, env=env, stdout=log,
                                           stderr=subprocess.STDOUT))
         last = procs[-1]
-        assert wait_for(lambda: last.poll() is not None, 120.0, executor), 'run did not finish'
+        # No bound on the run's wall time: it fails when the probe gets no step for 120 s.
+        assert wait_while_progressing(lambda: last.poll() is not None,
+                                      lambda: len(probe.state), 120.0, executor), 'run stalled'
         assert last.returncode == 0, (tmp_path / f'proc{len(procs) - 1}.log').read_text()
         wait_for(lambda: len(probe.cmd) >= len(probe.state), 2.0, executor)
     finally:
@@ -72,11 +81,12 @@ def test_composed_lockstep_equals_separate_processes(ros_context, domain_id, tmp
     bag = tmp_path / 'bag'
     composed = _run(ros_context, domain_id, tmp_path, [
         [executable('auv_plant_sim', 'compose'), '--nodes', 'plant', 'controller', 'setpoint',
-         'recorder', '--record-args', '-o', str(bag), '-s', 'mcap', '--use-sim-time']], 3)
+         'recorder', '--record-args', '-o', str(bag), '-s', 'mcap', '--use-sim-time']],
+        STATE_READERS + 1)   # and the composed recorder
     separate = _run(ros_context, domain_id, tmp_path, [
         [executable('auv_depth_control', 'setpoint')],
         [executable('auv_depth_control', 'depth_controller')],
-        [executable('auv_plant_sim', 'plant_sim')]], 2)
+        [executable('auv_plant_sim', 'plant_sim')]], STATE_READERS)
     for c, s in zip(composed, separate):
         assert len(c) >= STEPS - 1, len(c)
         n = min(len(c), len(s))

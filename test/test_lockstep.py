@@ -21,7 +21,14 @@ import pytest
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, stop_processes, wait_for
+from ros_helpers import (
+    AUTOPILOT_YAML,
+    LOCKSTEP_YAML,
+    params_args,
+    stop_processes,
+    wait_for,
+    wait_while_progressing,
+)
 from std_msgs.msg import Header
 
 from auv_depth_control.controller_node import DepthControllerNode
@@ -38,7 +45,11 @@ from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
 from auv_plant_sim.plant_sim_node import PlantSimNode
 from auv_plant_sim.studies.scenarios import run_scenario, Scenario, scenario_metrics
 
-DURATION = 40.0
+# 30 s: the +10 m step is inside 5 cm from 21.5 s on (the core run of each mode tested here,
+# ideal and default actuator), so the final check holds with 8 s to spare; the step-for-step
+# equality with the core covers the transient, which ends by then (40 s before: no check
+# needed the last 10 s).
+DURATION = 30.0
 
 
 class Probe(Node):
@@ -91,6 +102,11 @@ class Probe(Node):
 # stern plane's since issue 10: 0.4 rad, 0.5 rad/s, 0.1 s lag).
 IDEAL_ACTUATOR = ('plant_sim:actuator.limit:=0.0', 'plant_sim:actuator.rate_limit:=0.0',
                   'plant_sim:actuator.time_constant:=0.0')
+# Readers of state the plant waits for (sim.wait_for_subscribers), counted on its own
+# publisher: the controller (its source probe counts on the controller's own subscription since
+# the hperf merge; before, it was a third reader) and the test's probe. Too few let a loaded
+# plant start before its publisher had matched the probe, which then lost the first steps.
+STATE_READERS = 2
 
 
 def _load(files, node, specs, overrides):
@@ -138,7 +154,8 @@ def check_against_core(t, depth, delta, files, duration, mode, overrides=()):
 def test_three_nodes_in_one_process_match_core(ros_context, mode):
     """In one process, the lockstep run equals the core simulator's run step for step."""
     over = [*IDEAL_ACTUATOR, f'plant_sim:sim.duration:={DURATION}',
-            f'depth_controller:mode:={mode}', 'plant_sim:sim.wait_for_subscribers:=2',
+            f'depth_controller:mode:={mode}',
+            f'plant_sim:sim.wait_for_subscribers:={STATE_READERS}',
             f'plant_sim:sim.recorders:={Probe.NAME}']
     args = params_args(AUTOPILOT_YAML, LOCKSTEP_YAML, overrides=over)
     executor = make_executor(ros_context)   # as the nodes' own main spins them
@@ -149,8 +166,10 @@ def test_three_nodes_in_one_process_match_core(ros_context, mode):
     try:
         for n in [probe] + nodes:
             executor.add_node(n)
-        assert wait_for(lambda: nodes[2].done, 120.0, executor), \
-            f'lockstep run did not finish: t = {nodes[2].plant.t} s'
+        # No bound on the run's wall time (slow under load is not wrong): 60 s without a step.
+        assert wait_while_progressing(lambda: nodes[2].done, lambda: nodes[2].plant.t, 60.0,
+                                      executor), \
+            f'lockstep run stalled: t = {nodes[2].plant.t} s'
         wait_for(lambda: len(probe.cmd) >= len(probe.state), 2.0, executor)
     finally:
         for n in [probe] + nodes:
@@ -173,7 +192,8 @@ def test_three_processes_close_the_loop_over_dds(ros_context, executor, domain_i
     """Each node in its own process, started as `ros2 run` would: the same run over DDS."""
     executor = make_executor(ros_context)   # EventsExecutor: the probe must keep up
     over = [*IDEAL_ACTUATOR, f'plant_sim:sim.duration:={DURATION}',
-            'plant_sim:sim.wait_for_subscribers:=2', f'plant_sim:sim.recorders:={Probe.NAME}']
+            f'plant_sim:sim.wait_for_subscribers:={STATE_READERS}',
+            f'plant_sim:sim.recorders:={Probe.NAME}']
     args = params_args(AUTOPILOT_YAML, LOCKSTEP_YAML, overrides=over)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
@@ -189,7 +209,8 @@ def test_three_processes_close_the_loop_over_dds(ros_context, executor, domain_i
                                           stdout=log, stderr=subprocess.STDOUT))
         plant = procs[2]
         t0 = time.monotonic()
-        finished = wait_for(lambda: plant.poll() is not None, 90.0, executor)
+        finished = wait_while_progressing(lambda: plant.poll() is not None,
+                                          lambda: len(probe.state), 120.0, executor)
         wall = time.monotonic() - t0
         assert finished, 'plant did not finish the run'
         assert plant.returncode == 0, (tmp_path / 'plant_sim.log').read_text()
