@@ -160,7 +160,8 @@ def _refuse_anchors(path, text):
                               'files: write the values out')
 
 
-_LOADED = {}   # file text -> document: compose checks the same files for each of its nodes
+# file text -> document: compose checks the same files for each of its nodes
+_LOADED: dict[str, object] = {}
 
 
 def _load_checked(path, text):
