@@ -73,3 +73,12 @@ def test_sigint_while_the_entry_script_imports_gives_no_traceback(tmp_path, doma
     err = ''.join(seen) + err
     assert 'Traceback' not in err and 'KeyboardInterrupt' not in err, err[-2000:]
     assert p.returncode in (-signal.SIGINT, 0), (p.returncode, err[-2000:])
+
+
+def test_the_two_packages_carry_the_same_entry_script_guard():
+    """Each package's setup.py must stand alone (a package is released alone), so each holds
+    a copy of entry_scripts.py: the copies stay identical."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    a, b = (open(os.path.join(root, pkg, 'entry_scripts.py')).read()
+            for pkg in ('auv_depth_control', 'auv_plant_sim'))
+    assert a == b
