@@ -172,10 +172,17 @@ def decoder(cls):
     from rclpy.serialization import deserialize_message
 
     def decode(data):
-        kind = data[:2]
-        if kind == b'\x00\x01':
-            return le(data)
-        return deserialize_message(data, cls)   # another encapsulation: rclpy's own path
+        """The message, or None for bytes that are not one (truncated, garbage): such a
+        sample is dropped, it never reaches the callback and never raises in the executor."""
+        try:
+            if data[:2] == b'\x00\x01':
+                return le(data)
+        except (struct.error, IndexError, ValueError, UnicodeDecodeError, TypeError):
+            pass   # not what the type says: let rclpy's own path judge it
+        try:
+            return deserialize_message(data, cls)   # another encapsulation: rclpy's own path
+        except Exception:   # noqa: BLE001 - rclpy raises several kinds for bad bytes
+            return None
     decode.__qualname__ = f'decode_{cls.__name__}'
     _cache[cls] = decode
     return decode
@@ -188,4 +195,9 @@ def fast_callback(cls, fn):
     dec = decoder(cls)
     if dec is None:
         return fn, False
-    return (lambda data: fn(dec(data))), True
+
+    def callback(data):
+        msg = dec(data)
+        if msg is not None:
+            fn(msg)
+    return callback, True

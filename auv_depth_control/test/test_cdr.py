@@ -195,3 +195,18 @@ def test_a_decoded_message_publishes_as_the_original():
     ref.depth = 3.5
     ref.header.stamp.nanosec = 7
     _same(deserialize_message(serialize_message(got), DepthPlaneState), ref)
+
+
+@pytest.mark.parametrize('cut', [0, 3, 4, 9, 20, -1])
+def test_bytes_that_are_not_a_message_are_dropped_not_raised(cut):
+    """A truncated or garbled sample (a hostile raw publisher can send any bytes): the
+    callback is not called and nothing raises into the executor; a whole one still arrives."""
+    good = serialize_message(DepthPlaneState(depth=3.0, has_speed=True, speed=1.5))
+    got = []
+    cb, raw = fast_callback(DepthPlaneState, got.append)
+    assert raw
+    cb(good[:cut])
+    cb(b'\x00\x01\x00\x00' + bytes(range(7)))
+    assert got == []
+    cb(good)
+    assert len(got) == 1 and got[0].depth == 3.0 and got[0].speed == 1.5
