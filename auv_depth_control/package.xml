@@ -22,6 +22,8 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>auv_interfaces</exec_depend>
+  <!-- cdr.py reads the message types' field definitions (rosidl_parser.definition) -->
+  <exec_depend>rosidl_parser</exec_depend>
   <!-- the launch files (launch/*.launch.py) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
@@ -33,6 +35,7 @@
   <exec_depend>python3-mcap-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>builtin_interfaces</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <!-- the cross-package tests (test/ at the repository root): bags read with an independent
        MCAP decoder, manifests validated with catkin_pkg -->

@@ -43,7 +43,9 @@ setup(
     cmdclass=CMDCLASS,
     entry_points={
         # The REMUS 100's pitch plants for the design tool (auv_depth_control.design).
-        'auv_depth_control.vehicle_models': ['remus100 = auv_plant_sim.remus:pitch_plants'],
+        'auv_depth_control.vehicle_models': ['remus100 = auv_plant_sim.remus:pitch_plants',
+                                             'remus100_holdable = '
+                                             'auv_plant_sim.remus:holdable_pitch'],
         'console_scripts': [
             'plant_sim = auv_plant_sim.plant_sim_node:main',
             'report = auv_plant_sim.studies.report:main',

@@ -34,6 +34,7 @@ KEYS = {
 ROS_PACKAGES = {'rclpy', 'std_msgs', 'diagnostic_msgs', 'rosgraph_msgs', 'rcl_interfaces',
                 'ament_index_python', 'nav_msgs', 'sensor_msgs', 'geometry_msgs',
                 'builtin_interfaces', 'composition_interfaces', 'auv_interfaces',
+                'rosidl_parser',
                 'auv_depth_control', 'auv_plant_sim'}
 # The repository's own tools (tools/*.py), which root tests import from the checkout.
 TOOLS = {os.path.splitext(f)[0] for f in os.listdir(os.path.join(REPO, 'tools'))

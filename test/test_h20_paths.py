@@ -10,6 +10,7 @@ Family "decimation": controller_state every N-th step, the first one included.
 """
 
 import os
+import struct
 
 import pytest
 from rosbags.rosbag2 import Reader, Writer
@@ -47,6 +48,19 @@ def _write(path, storage, fast):
     close_writer(w)
 
 
+def _zero_chunk_crcs(data):
+    """The MCAP file with each chunk's uncompressed CRC set to 0, and the CRCs it had."""
+    out, crcs = bytearray(data), []
+    pos = 8   # magic
+    while pos + 9 <= len(out) - 8:
+        op, n = out[pos], struct.unpack_from('<Q', out, pos + 1)[0]
+        if op == 0x06:   # Chunk: start, end, uncompressed size (u64 each), then the CRC
+            crcs.append(struct.unpack_from('<I', out, pos + 9 + 24)[0])
+            struct.pack_into('<I', out, pos + 9 + 24, 0)
+        pos += 9 + n
+    return bytes(out), crcs
+
+
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_raw_writer_writes_what_rosbags_writes(tmp_path, storage):
     bags = [tmp_path / way / 'bag' for way in ('slow', 'fast')]   # same names: same metadata
@@ -55,7 +69,11 @@ def test_raw_writer_writes_what_rosbags_writes(tmp_path, storage):
         _write(bag, storage, fast)
     (slow, _), (fast, _) = storage_file(bags[0]), storage_file(bags[1])
     if storage == 'mcap':
-        assert slow.read_bytes() == fast.read_bytes()
+        # Byte for byte, but for the chunk CRCs: the raw writer stores every one (as
+        # rosbag2's C++ writer does), rosbags' own write path does not (0).
+        fast_bytes, crcs = _zero_chunk_crcs(fast.read_bytes())
+        assert _zero_chunk_crcs(slow.read_bytes())[0] == fast_bytes
+        assert len(crcs) >= 2 and all(crcs)
     assert (bags[0] / 'metadata.yaml').read_text() == (bags[1] / 'metadata.yaml').read_text()
     with Reader(bags[1]) as r:
         got = [(c.topic, t, bytes(d)) for c, t, d in r.messages()]
@@ -120,10 +138,12 @@ def test_controller_state_every_nth_step(ros_context, every):
     for n in (ctl, io):
         ex.add_node(n)
     try:
-        # Matched on each input: the controller and its source probe (sources.py); the
-        # setpoint once the controller has subscribed again with this publisher's VOLATILE
-        # durability (setpoint_durability: it starts TRANSIENT_LOCAL, which does not match).
-        assert wait_for(lambda: state.get_subscription_count() >= 2
+        # Matched on each input: state by the controller (its source probe counts writers
+        # on that same subscription, sources.py); the setpoint by the controller's probe
+        # (VOLATILE) and by the controller once it has subscribed again with this
+        # publisher's VOLATILE durability (setpoint_durability: it starts TRANSIENT_LOCAL,
+        # which does not match).
+        assert wait_for(lambda: state.get_subscription_count() >= 1
                         and sp.get_subscription_count() >= 2
                         and ctl.count_subscribers('controller_state') >= 1, 10.0, ex)
         for k in range(20):

@@ -29,7 +29,8 @@ def test_identify_from_a_bag_recorded_through_the_nodes(domain_id, tmp_path):
         start('auv_depth_control', 'setpoint', params_args(
             *files, overrides=['setpoint:initial_depth:=10.0', 'setpoint:step_depths:=[10.0]'])),
         start('auv_depth_control', 'depth_controller',
-              params_args(*files) + ['-r', 'delta_s_cmd:=delta_s_cmd_nominal']),
+              params_args(*files, overrides=['depth_controller:actuator_monitor.enabled:=false'])
+              + ['-r', 'delta_s_cmd:=delta_s_cmd_nominal']),
         # A short manoeuvre: harmonics 1-10 of 2 pi / 25 s (0.25-2.5 rad/s), two periods.
         start('auv_depth_control', 'ident_manoeuvre', params_args(overrides=[
             'amplitude:=0.05', 'period:=25.0', 'periods:=2', 'harmonics:=[1.0, 10.0]',

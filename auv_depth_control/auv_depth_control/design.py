@@ -745,28 +745,16 @@ def holdable_pitch(speeds=HOLD_SPEEDS, delta_limit=0.4, margin=0.1, model=None):
     """The pitch (rad, > 0) the REMUS 100 can hold in a steady dive at each speed with the
     stern plane at ``delta_limit - margin`` (rad; the margin is left for control): the
     steady state of the nonlinear depth plane (w_dot = q_dot = 0, q = 0) with that fin angle
-    (its post-stall lift included), solved for (w, theta). Where the fin can pitch the vehicle
-    past any steady dive (no root below HOLD_MAX), HOLD_MAX. Uses auv_plant_sim's model
-    (design time only; ImportError without it)."""
-    from scipy.optimize import fsolve
-
-    from auv_plant_sim import remus
-    m = remus.RemusModel() if model is None else model
-    d = remus.effective_fin_angle(delta_limit - margin, m.stall_angle, m.post_stall_slope)
-    flat = replace(m, stall_angle=0.0)   # d is already the effective angle
-    out = []
-    for u in speeds:
-        def res(v, u=u):
-            f = remus._f4(flat, u, (v[0], 0.0, 0.0, v[1]), d)
-            return [f[0], f[1]]
-        best = HOLD_MAX
-        for th0 in (-0.1, -0.3, -0.6, -1.0):
-            sol, _, ok, _ = fsolve(res, [0.0, th0], full_output=True, xtol=1e-12)
-            if ok == 1 and max(abs(r) for r in res(sol)) < 1e-9 and \
-                    -HOLD_MAX < sol[1] < 0.0:
-                best = min(best, -float(sol[1]))
-        out.append(best)
-    return tuple(out)
+    (its post-stall lift included), solved for (w, theta); HOLD_MAX where the fin can pitch
+    the vehicle past any steady dive. From the vehicle model registered as
+    ``remus100_holdable`` in the ``VEHICLE_MODELS`` entry-point group (auv_plant_sim's
+    ``remus.holdable_pitch``; design time only): ImportError without it."""
+    from importlib.metadata import entry_points
+    found = [e for e in entry_points(group=VEHICLE_MODELS) if e.name == 'remus100_holdable']
+    if not found:
+        raise ImportError(f'no {VEHICLE_MODELS} entry point named remus100_holdable '
+                          '(auv_plant_sim provides it)')
+    return found[0].load()(speeds, delta_limit, margin, model, HOLD_MAX)
 
 
 def holdable_lines(delta_limit=0.4, margin=0.1, pitch_limit=None):

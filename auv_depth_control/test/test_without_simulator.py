@@ -9,8 +9,6 @@ import subprocess
 import sys
 import textwrap
 
-from ros_helpers import next_domain_id
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 YAML = os.path.join(HERE, '..', 'config', 'autopilot.yaml')   # the package's own
 
@@ -62,7 +60,10 @@ PROGRAM = textwrap.dedent("""
 
 def test_controller_and_setpoint_run_without_the_simulator():
     """Blocked simulator: both nodes start, and setpoints and commands flow over DDS."""
-    domain = next_domain_id()   # this test process's block (test/ros_helpers.py)
+    # The last domain of this test process's block: ROS_DOMAIN_ID is the block's first (the
+    # root conftest sets it per pytest-xdist worker); a package's own tests (colcon test)
+    # cannot import the root test helpers.
+    domain = (int(os.environ.get('ROS_DOMAIN_ID') or 0) + 9) % 233
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     r = subprocess.run([sys.executable, '-c', PROGRAM, YAML, str(domain)], env=env,
                        capture_output=True, text=True, timeout=120)

@@ -53,7 +53,7 @@ __all__ = [
     'HeavePitchModel', 'NONLINEAR_MODELS',
     'Linearization', 'effective_fin_angle', 'derivatives', 'linearize', 'trim',
     'open_loop_steady_state', 'kinetic_energy', 'remus_model', 'plant_for', 'REMUS_PARAMS',
-    'pitch_plants',
+    'pitch_plants', 'holdable_pitch',
 ]
 
 
@@ -697,3 +697,28 @@ def pitch_plants(speeds, form='pitch_only'):
         out.append(PitchPlant(lin.a4[np.ix_(idx, idx)], lin.b4[idx, 0],
                               np.array([0.0, 0.0, 1.0]), f'remus100@{u:g}/full', u))
     return out
+
+
+def holdable_pitch(speeds, delta_limit=0.4, margin=0.1, model=None, hold_max=1.5):
+    """The pitch (rad, > 0) the REMUS 100 can hold in a steady dive at each speed with the
+    stern plane at ``delta_limit - margin`` (rad; the margin is left for control): the
+    steady state of the nonlinear depth plane (w_dot = q_dot = 0, q = 0) with that fin angle
+    (its post-stall lift included), solved for (w, theta). Where the fin can pitch the vehicle
+    past any steady dive (no root below hold_max), hold_max. Registered as
+    ``remus100_holdable`` for ``design.holdable_pitch``."""
+    m = RemusModel() if model is None else model
+    d = effective_fin_angle(delta_limit - margin, m.stall_angle, m.post_stall_slope)
+    flat = replace(m, stall_angle=0.0)   # d is already the effective angle
+    out = []
+    for u in speeds:
+        def res(v, u=u):
+            f = _f4(flat, u, (v[0], 0.0, 0.0, v[1]), d)
+            return [f[0], f[1]]
+        best = hold_max
+        for th0 in (-0.1, -0.3, -0.6, -1.0):
+            sol, _, ok, _ = fsolve(res, [0.0, th0], full_output=True, xtol=1e-12)
+            if ok == 1 and max(abs(r) for r in res(sol)) < 1e-9 and \
+                    -hold_max < sol[1] < 0.0:
+                best = min(best, -float(sol[1]))
+        out.append(best)
+    return tuple(out)

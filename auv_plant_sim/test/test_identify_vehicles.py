@@ -17,7 +17,10 @@ from auv_plant_sim.studies.simulate import load_parameters, simulate, write_csv
 def _record(path, overrides, seconds=170.0):
     ov = ['plant_sim:initial.depth:=10.0', 'setpoint:initial_depth:=10.0',
           'setpoint:step_depths:=[10.0]', 'plant_sim:noise.depth_std:=0.02',
-          'plant_sim:sim.clock_mode:=sim'] + overrides
+          'plant_sim:sim.clock_mode:=sim',
+          # The manoeuvre sits between controller and fin: the fin does not follow the
+          # controller's command by design, which the actuator monitor would take for a fault.
+          'depth_controller:actuator_monitor.enabled:=false'] + overrides
     values = load_parameters([find_config('autopilot.yaml')], ov)
     inj = ExcitationInjector(Multisine(amplitude=0.05, period=50.0, periods=3),
                              start_delay=10.0)
@@ -43,7 +46,7 @@ def test_identify_recovers_the_remus_pitch_row_at_1_5_m_s(tmp_path):
         assert got == pytest.approx(v, rel=0.05), name
     assert e['vaf_held_out']['pitch'] > 95.0
     plant = yaml.safe_load((tmp_path / 'id' / 'plant_1.50.yaml').read_text())
-    assert plant['plant_sim']['ros__parameters']['model.source'] == 'matrices'
+    assert plant['plant_sim']['ros__parameters']['model.source'] == 'heave_pitch'
 
 
 def test_identify_then_tune_on_table1_writes_an_overlay_with_the_margins(tmp_path):
