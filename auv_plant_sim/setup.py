@@ -45,7 +45,9 @@ setup(
         # The REMUS 100's pitch plants for the design tool (auv_depth_control.design).
         'auv_depth_control.vehicle_models': ['remus100 = auv_plant_sim.remus:pitch_plants',
                                              'remus100_holdable = '
-                                             'auv_plant_sim.remus:holdable_pitch'],
+                                             'auv_plant_sim.remus:holdable_pitch',
+                                             'identified_step = '
+                                             'auv_plant_sim.studies.simulate:identified_step'],
         'console_scripts': [
             'plant_sim = auv_plant_sim.plant_sim_node:main',
             'report = auv_plant_sim.studies.report:main',

@@ -34,6 +34,7 @@ from auv_depth_control.design import (
     margins,
     PitchPlant,
     SCHEDULE_TARGETS,
+    VEHICLE_MODELS,
 )
 from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.model import PlantModel
@@ -266,63 +267,32 @@ class StepCheck:
 
 
 def step_check(pt: LinearPoint, values: dict, act: Actuator, dt=0.02, noise=0.02,
-               duration=120.0, step=10.0, seed=7, substeps=4) -> StepCheck:
-    """Run ``values`` (the controller's parameters) on ``pt`` (module docstring of StepCheck):
-    the project's Autopilot, stepped as the node steps it, the plant integrated by RK4."""
-    from auv_depth_control.autopilot import Autopilot
-    from auv_depth_control.parameters.controller import controller_from_params
-    cfg, settings = controller_from_params(dict(values))
-    ap = Autopilot(cfg, settings, dt)
-    a, b, row = pt.a, pt.b, pt.depth_row
-    n = len(b)
-    zw, zq, mw, mq = pt.drag if pt.drag else (0.0, 0.0, 0.0, 0.0)
-
-    def f(x, d):
-        dx = a @ x + b * d
-        if n == 3:
-            ww, qq = x[0] * abs(x[0]), x[1] * abs(x[1])
-            dx[0] += zw * ww + zq * qq
-            dx[1] += mw * ww + mq * qq
-        return dx
-    rng = np.random.default_rng(seed)
-    x = np.zeros(n)
-    z0 = 5.0
-    z, fin, prev = z0, 0.0, 0.0
-    lag = max(0, int(round(act.latency / dt)))
-    queue = [0.0] * lag
-    h = dt / substeps
-    zs, ths = [], []
-    steps = int(round(duration / dt))
-    for k in range(steps + 1):
-        t = k * dt
-        target = z0 + step if t >= 10.0 else z0
-        ap.on_setpoint(target, None, t)
-        ap.on_state(t, z + noise * rng.standard_normal(), float(row @ x), float(x[-1]),
-                    float(x[-2]), t, None, pt.speed)
-        cmd = ap.step(t).delta_s
-        queue.append(cmd)
-        cmd = queue.pop(0)
-        # The fin: rate and amplitude limits on the command, then the first-order lag.
-        cmd = min(max(cmd, prev - act.rate_limit * dt), prev + act.rate_limit * dt)
-        cmd = min(max(cmd, -act.limit), act.limit)
-        prev = cmd
-        for _ in range(substeps):
-            fin = cmd + (fin - cmd) * (math.exp(-h / act.time_constant)
-                                       if act.time_constant > 0.0 else 0.0)
-            k1 = f(x, fin)
-            k2 = f(x + 0.5 * h * k1, fin)
-            k3 = f(x + 0.5 * h * k2, fin)
-            k4 = f(x + h * k3, fin)
-            z += h * float(row @ (x + (k1 + 2 * k2 + 2 * k3 + k4) * h / 12.0))
-            x = x + (k1 + 2 * k2 + 2 * k3 + k4) * h / 6.0
-        if not (np.all(np.isfinite(x)) and abs(z) < 1e4):
-            return StepCheck(math.inf, math.inf, math.inf)
-        zs.append(z)
-        ths.append(x[-1])
-    zs, ths = np.array(zs), np.array(ths)
-    tail = zs[-int(40.0 / dt):]
-    return StepCheck(float(100.0 * max(0.0, zs.max() - (z0 + step)) / step),
-                     float(tail.max() - tail.min()), float(np.max(np.abs(ths))))
+               duration=120.0, step=10.0, seed=7) -> StepCheck:
+    """Run the controller parameters ``values`` on ``pt`` (module docstring of StepCheck),
+    through the simulator's closed loop of the nodes: the ``identified_step`` entry point of
+    the ``design.VEHICLE_MODELS`` group (auv_plant_sim's ``studies.simulate``), so that the
+    check steps the one plant and the one controller the nodes run. ImportError without it
+    (a vehicle-only install: ``refine_nonlinear`` then says the check did not run)."""
+    from importlib.metadata import entry_points
+    found = [e for e in entry_points(group=VEHICLE_MODELS) if e.name == 'identified_step']
+    if not found:
+        raise ImportError(f'no {VEHICLE_MODELS} entry point named identified_step '
+                          '(auv_plant_sim provides it)')
+    from auv_depth_control.parameters.controller import CONTROLLER_PARAMS
+    names = {sp.name for sp in CONTROLLER_PARAMS}
+    t, z, theta = found[0].load()(
+        pt.a, pt.b, pt.depth_row, pt.speed, pt.drag or (0.0, 0.0, 0.0, 0.0),
+        {k: v for k, v in values.items() if k in names},
+        {'limit': act.limit, 'rate_limit': act.rate_limit,
+         'time_constant': act.time_constant, 'delay': act.latency},
+        noise, duration, step, seed)
+    z = np.asarray(z, float)
+    if not np.all(np.isfinite(z)):
+        return StepCheck(math.inf, math.inf, math.inf)
+    z0 = float(z[0])
+    tail = z[np.asarray(t) >= float(t[-1]) - 40.0]
+    return StepCheck(float(100.0 * max(0.0, z.max() - (z0 + step)) / step),
+                     float(tail.max() - tail.min()), float(np.max(np.abs(theta))))
 
 
 # The gain factors the nonlinear check tries on a point's linear design, in order.
@@ -422,8 +392,6 @@ def refine_nonlinear(result: TuneResult, values: dict, progress=None):
     lowers the effective gain: the linear margins do not show it). Returns (values, rows):
     rows [(speed, factor, StepCheck, inner margins at the chosen gains)]; factor None where
     no factor meets it (the gains stay as designed)."""
-    from auv_depth_control.parameters.controller import NODE_PARAMS
-    base = {sp.name: sp.default for sp in NODE_PARAMS}
     values = dict(values)
     act = result.actuator
     rows = []
@@ -442,7 +410,7 @@ def refine_nonlinear(result: TuneResult, values: dict, progress=None):
                 progress(f'nonlinear step check at {pt.speed:g} m/s, inner gains x {c:g}')
             # Without sensor noise: the check looks for the overshoot and the limit cycle
             # (deterministic); the noise response is acceptance's (issue-9 targets).
-            check = step_check(lin, {**base, **trial}, act, result.dt, noise=0.0)
+            check = step_check(lin, trial, act, result.dt, noise=0.0)
             if check.met():
                 chosen, values = c, trial
                 break
@@ -550,7 +518,12 @@ def main(argv=None):
                        time_constant=args.lag, latency=args.latency)
         res = tune_family(family, act, Targets(), 1.0 / args.rate, noise, progress=say)
         values, notes = overlay(res, {s.name for s in CONTROLLER_PARAMS}, args.mode)
-        values, checks = refine_nonlinear(res, values, progress=say)
+        try:
+            values, checks = refine_nonlinear(res, values, progress=say)
+        except ImportError as e:   # a vehicle-only install: no simulator to step
+            checks = []
+            notes.append(f'the nonlinear step check did not run ({e}): verify the overlay '
+                         'in simulation before a vehicle uses it')
     except ConfigError as e:
         print(f'tune: {e}', file=sys.stderr)
         return 2

@@ -46,6 +46,7 @@ from auv_depth_control.cli import Override, override, resolve_overrides
 from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.parameters.controller import controller_from_params, monitor_from_params
 from auv_depth_control.parameters.controller import NODE_PARAMS as CONTROLLER_NODE_PARAMS
+from auv_depth_control.parameters.files import find_config
 from auv_depth_control.parameters.schema import (
     check_params_file,
     check_value,
@@ -209,6 +210,46 @@ def simulate(values, duration=None, injector=None):
     info['monitor_series'] = {k: fa[:, i].copy() for i, k in enumerate(
         ('t', 'fin_measured', 'monitor_level', 'delta_rate_limit'))}
     return series, info
+
+
+def identified_step(a, b, depth_row, speed, drag, controller, actuator, noise=0.0,
+                    duration=120.0, step=10.0, seed=7):
+    """A ``step`` m depth step from 5 m on an identified model, the closed loop of the nodes
+    (``simulate``: the plant, the setpoint, the controller's Autopilot and actuator monitor)
+    with the controller parameters ``controller`` ({name: value} over the shipped file) and
+    the stated ``actuator`` {limit, rate_limit, time_constant, delay}. ``a``/``b``/
+    ``depth_row``: the fit's linear part (states [q, theta] with a pitch fit, [w, q, theta]
+    and the cross-flow ``drag`` (Z_ww, Z_qq, M_ww, M_qq) with a heave-pitch fit; identify's
+    plant files). Returns (t, true depth, true pitch). Registered as ``identified_step`` in
+    the ``auv_depth_control.vehicle_models`` entry points for ``tune`` (which runs no
+    simulator of its own)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    values = load_parameters([find_config('autopilot.yaml'), find_config('plant_sim.yaml'),
+                              find_config('sim_lockstep.yaml')])
+    plant = values['plant_sim']
+    if len(b) == 3:
+        plant.update({'model.source': 'heave_pitch', 'model.heave_pitch.speed': float(speed),
+                      'model.heave_pitch.A': [float(v) for v in a.reshape(-1)],
+                      'model.heave_pitch.B': [float(v) for v in b],
+                      'model.heave_pitch.drag': [float(v) for v in drag],
+                      'model.heave_pitch.depth_row': [float(depth_row[0]),
+                                                      float(depth_row[2])]})
+    else:   # [q, theta]: the structured [q, z, theta] matrices
+        plant.update({'model.source': 'matrices',
+                      'model.A': [float(a[0, 0]), 0.0, float(a[0, 1]), 0.0, 0.0,
+                                  float(depth_row[1]), 1.0, 0.0, 0.0],
+                      'model.B': [float(b[0]), 0.0, 0.0]})
+    plant.update({'actuator.' + k: float(v) for k, v in actuator.items()})
+    plant.update({'noise.depth_std': float(noise), 'noise.seed': int(seed),
+                  'initial.depth': 5.0})
+    values['setpoint'].update({'initial_depth': 5.0, 'step_times': [0.0, 10.0],
+                               'step_depths': [5.0, 5.0 + step]})
+    values['depth_controller'].update(controller)
+    for node, specs in NODES.items():
+        for spec in specs:
+            values[node][spec.name] = check_value(spec, values[node][spec.name])
+    series, _ = simulate(values, duration=duration)
+    return series['t'], series['depth_true'], series['pitch_true']
 
 
 def run_metrics(series, info, window=60.0):
