@@ -22,7 +22,7 @@ import time
 
 from ament_index_python.packages import get_package_prefix
 import pytest
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, REPO
+from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, REPO, wait_while_progressing
 from rosbags.highlevel import AnyReader
 
 from auv_depth_control.bag.storage import read_lockstep_status
@@ -87,7 +87,15 @@ def test_lockstep_recording_with_two_extra_readers_loses_nothing(tmp_path, domai
         'plant': start('plant', [executable('auv_plant_sim', 'plant_sim'), *args]),
     }
     try:
-        assert procs['plant'].wait(timeout=DURATION * 2 + 120) == 0
+        # No bound on the run's wall time (a loaded machine makes it slow, not wrong: the
+        # recorder at nice 19 beside busy processes gets little CPU and the plant waits for
+        # it); it fails when the bag stops growing for 120 s, i.e. the run is stuck.
+        def bag_bytes():
+            return sum(f.stat().st_size for f in bag.glob('*') if f.is_file()) \
+                if bag.is_dir() else 0
+        assert wait_while_progressing(lambda: procs['plant'].poll() is not None, bag_bytes,
+                                      120.0), 'the lockstep run made no progress for 120 s'
+        assert procs['plant'].returncode == 0
         # Past the controller's watchdog timeout (0.5 s): a failsafe command sent after the
         # run's end would be in the bag.
         time.sleep(1.5)
