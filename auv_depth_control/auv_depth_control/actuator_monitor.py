@@ -160,6 +160,9 @@ class Derating:
         if k < 1.0:
             i = cfg.inner_pid
             ch['inner_pid'] = replace(i, kp=i.kp * k, ki=i.ki * k, kd=i.kd * k)
+            if cfg.inner_schedule.enabled:
+                # A scheduled inner PID takes its gains from the table: de-rate the table.
+                ch['inner_schedule'] = cfg.inner_schedule.scaled(k)
         return cfg.with_changes(**ch)
 
     def describe(self):

@@ -145,6 +145,12 @@ class GainSchedule:
         derivative action on or off) for the PID's validation."""
         return replace(gains, kp=self.kp[0], ki=self.ki[0], kd=self.kd[0])
 
+    def scaled(self, k: float) -> 'GainSchedule':
+        """Every gain of the table x ``k`` (> 0): the actuator monitor's inner de-rating of a
+        scheduled inner PID."""
+        return replace(self, kp=tuple(v * k for v in self.kp),
+                       ki=tuple(v * k for v in self.ki), kd=tuple(v * k for v in self.kd))
+
 
 @dataclass(frozen=True)
 class DualLoopConfig:

@@ -117,3 +117,25 @@ def test_batched_study_equals_run_scenario_with_a_schedule():
         _, s = rs.run_scalar(base, c)
         np.testing.assert_allclose(delta[:, i], s['delta_s'], rtol=0, atol=1e-9)
         np.testing.assert_allclose(true[:, i], s['depth_true'], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize('speed', [1.5, 2.5])
+def test_the_monitors_inner_derating_acts_on_a_scheduled_table(speed):
+    """The actuator monitor's answer to a laggier fin (inner gains x k) reaches a scheduled
+    inner PID: a de-rated configuration runs as the table scaled by k by hand, and not as
+    the table in force (before the fix the de-rating scaled only the unused fixed gains)."""
+    from auv_depth_control.actuator_monitor import Derating
+    sched = default_controller_config(**TABLE)
+    k = 0.5
+    derated = Derating(inner_scale=k).apply(sched)
+    assert derated.inner_schedule.kp == tuple(v * k for v in sched.inner_schedule.kp)
+    by_hand = default_controller_config(**dict(
+        TABLE, **{f'inner_pid.schedule.{g}': [v * k for v in TABLE[f'inner_pid.schedule.{g}']]
+                  for g in ('kp', 'ki', 'kd')}))
+    got = _run(derated, speed, 600)
+    np.testing.assert_allclose(got, _run(by_hand, speed, 600), rtol=0, atol=1e-12)
+    assert np.max(np.abs(got - _run(sched, speed, 600))) > 1e-4
+    # Mid-run, as the monitor applies it (reconfigure): bumpless, then the scaled gains.
+    d = _run(sched, speed, 700, switch=(500, derated))
+    assert abs(d[500] - d[499]) < 0.5 * 0.02 + 1e-12   # within the rate limit
+    assert np.max(np.abs(d[501:] - _run(sched, speed, 700)[501:])) > 1e-5
