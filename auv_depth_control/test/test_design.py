@@ -132,3 +132,38 @@ def test_stated_targets():
     """The margins every design point is stated for (issue 17)."""
     t = SCHEDULE_TARGETS
     assert (t['pm'], t['gm'], t['dm'], t['latency']) == (45.0, 8.0, 0.15, 0.08)
+
+
+def test_design_at_each_speed_point_meets_the_stated_margins():
+    """design_inner at each speed point of a pitch plant whose fin moment grows with U^2
+    (M_q ~ U, M_delta ~ U^2, a weak pitch stiffness): with the fin's lag, the hold, the
+    80 ms latency budget and the rate limiter's describing function at 1.5x its onset, every
+    point meets PM >= 45 deg, GM >= 8 dB and DM >= 0.15 s; the fixed gains carried to the
+    fastest point do not (the reason for the schedule); the gains fall as the fin gains
+    authority."""
+    from auv_depth_control.design import (
+        _score,
+        design_inner,
+        inner_margins,
+        PitchPlant,
+        SCHEDULE_TARGETS,
+    )
+    plants = [PitchPlant(np.array([[-0.6 * u, -0.25], [1.0, 0.0]]),
+                         np.array([-0.35 * u * u, 0.0]), np.array([0.0, 1.0]), f'p{u}', u)
+              for u in (1.0, 2.5)]
+    kps = []
+    for p in plants:
+        g, m = design_inner(p, maxiter=15)
+        assert m.stable, (p.name, m)
+        assert m.phase_margin_deg >= 45.0 - 0.1, (p.name, m)
+        assert m.gain_margin_db >= 8.0 - 0.05, (p.name, m)
+        assert m.delay_margin_s >= 0.15 - 1e-3, (p.name, m)
+        assert _score(m, SCHEDULE_TARGETS) >= 0.995
+        # the reported margins are the budget's: recomputed independently, the same
+        again = inner_margins(p, g, 0.1, 0.02, 0.08, 1.5)
+        assert_allclose(again.phase_margin_deg, m.phase_margin_deg, rtol=1e-9)
+        kps.append(g.kp)
+    assert kps[1] < kps[0]
+    fixed = inner_margins(plants[1], PidGains(kp=1.806, ki=1.736, kd=2.002,
+                                               derivative_filter=0.05), 0.1, 0.02, 0.08, 1.5)
+    assert not (fixed.stable and _score(fixed, SCHEDULE_TARGETS) >= 1.0), fixed
