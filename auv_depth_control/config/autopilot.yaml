@@ -129,11 +129,11 @@
     # forward speeds of the inner PID table, m/s, strictly increasing
     inner_pid.schedule.speeds: [0.8, 1.0, 1.5, 2.0, 2.5, 3.0]
     # inner proportional gain at each speed
-    inner_pid.schedule.kp: [1.806, 1.806, 1.806, 1.0211, 0.6577, 1.806]
+    inner_pid.schedule.kp: [1.806, 1.806, 1.806, 1.0211, 0.903, 1.806]
     # inner integral gain at each speed, per s (all 0 or all > 0)
-    inner_pid.schedule.ki: [1.736, 1.736, 1.736, 0.9815, 0.6322, 1.736]
+    inner_pid.schedule.ki: [1.736, 1.736, 1.736, 0.9815, 0.868, 1.736]
     # inner derivative gain at each speed, s (all 0 or all > 0)
-    inner_pid.schedule.kd: [2.002, 2.002, 2.002, 1.1319, 0.7291, 2.002]
+    inner_pid.schedule.kd: [2.002, 2.002, 2.002, 1.1319, 1.001, 2.002]
     # add theta_ff = -(z_ref_rate + T z_ref_accel) / U
     feedforward.enabled: true
     # U for the feed-forward (and the design speed of the scheduled gains), m/s

@@ -41,12 +41,15 @@ _OUTER = dict(kp=0.15, ki=0.01, kd=0.3, derivative_filter=0.0)
 # The inner PID scheduled over U (issue 17; the dual loop interpolates linearly, clamped):
 # ``loop_design --design-schedule`` (design.scaled_schedule): the fixed gains above, which suit
 # the REMUS 100 up to 1.5 m/s, carried to each speed by the fin's authority (|G| at the inner
-# crossover, ~U^2), never above the fixed gains; 3 m/s (table1's speed) keeps them, so table1
-# runs as before. Margins at each point: docs/margins.md.
+# crossover, ~U^2), never above the fixed gains, and never below 0.5x them (the 2.5 m/s point:
+# the authority's 0.36x loses the heave-pitch mode, a 3-8 cm hold; 0.5x holds 1.1-2.5 cm with
+# the 80 ms delay and the 0.2 rad/s fin, measured: docs/schedule.md); 3 m/s (table1's speed)
+# keeps them, so table1 runs as before. Off by default (docs/schedule.md: it costs table1's
+# issue-9 robustness case U x0.7). Margins at each point: docs/margins.md.
 _SCHEDULE = dict(speeds=[0.8, 1.0, 1.5, 2.0, 2.5, 3.0],
-                 kp=[1.806, 1.806, 1.806, 1.0211, 0.6577, 1.806],
-                 ki=[1.736, 1.736, 1.736, 0.9815, 0.6322, 1.736],
-                 kd=[2.002, 2.002, 2.002, 1.1319, 0.7291, 2.002])
+                 kp=[1.806, 1.806, 1.806, 1.0211, 0.903, 1.806],
+                 ki=[1.736, 1.736, 1.736, 0.9815, 0.868, 1.736],
+                 kd=[2.002, 2.002, 2.002, 1.1319, 1.001, 2.002])
 # Pitch envelope (issue 17): the look-ahead and gain that keep the actual pitch of a 10 m
 # step within pitch_limit + 2 deg on the REMUS 100 at 0.8-2.5 m/s (docs/acceptance_envelope.md).
 _GUARD = dict(time=1.5, gain=2.0)
