@@ -80,7 +80,7 @@ class MonitorConfig:
     recover_time: float = 120.0      # s
     outer_gain_exponent: float = 0.75
     lag_reference_time: float = 0.1  # s
-    min_inner_scale: float = 0.5     # the inner de-rating never below this x the gains
+    min_inner_scale: float = 0.0     # the inner de-rating never below this x the gains
     lc_enabled: bool = True
     lc_derate: bool = False          # answer a cycle by de-rating (else report only)
     lc_min_amplitude: float = 0.05   # m
@@ -99,7 +99,7 @@ class MonitorConfig:
                              ('lag_tolerance', 0.0, 100.0), ('error_ratio', 0.0, 1.0),
                              ('recover_time', 0.0, math.inf), ('outer_gain_exponent', 0.0, 4.0),
                              ('lag_reference_time', 0.0, 100.0),
-                             ('min_inner_scale', 0.01, 1.0),
+                             ('min_inner_scale', 0.0, 1.0),
                              ('lc_min_amplitude', 1e-6, math.inf),
                              ('lc_min_period', 0.02, math.inf), ('lc_max_period', 0.02, math.inf),
                              ('lc_saturation_fraction', 0.0, 1.0), ('lc_step', 0.05, 0.99),
@@ -384,8 +384,9 @@ class FinFeedbackMonitor:
             if est <= (1.0 + cfg.lag_tolerance) * tau0 + 1e-9:
                 return
             T = cfg.lag_reference_time
-            # Floored: below about half its gains the REMUS's inner loop no longer holds the
-            # heave-pitch mode (open-loop unstable) and the hold cycles slowly by metres.
+            # Floored (with a scheduled inner PID: 0.5 on the REMUS): below about half its
+            # designed gains the REMUS's inner loop no longer holds the heave-pitch mode (open-
+            # loop unstable) and the hold cycles slowly by metres (docs/schedule.md).
             k = max((tau0 + T) / (est + T), cfg.min_inner_scale)
             d = replace(old, inner_scale=min(old.inner_scale, k))
             bad = False

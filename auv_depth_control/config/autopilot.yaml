@@ -272,9 +272,10 @@
     actuator_monitor.outer_gain_exponent: 0.75
     # laggier fin: inner gains x (tau_0 + this) / (tau + this), s
     actuator_monitor.lag_reference_time: 0.1
-    # laggier fin: the inner gains are never de-rated below this fraction (lower ones lose the
-    # heave-pitch mode of the REMUS: a slow cycle of metres; docs/actuator.md)
-    actuator_monitor.min_inner_scale: 0.5
+    # laggier fin: the inner gains are never de-rated below this fraction (0 = no floor; 0.5 with
+    # the REMUS schedule inner_pid.schedule.*: lower gains lose its heave-pitch mode, a slow cycle
+    # of metres; docs/schedule.md)
+    actuator_monitor.min_inner_scale: 0.0
     # detect a limit cycle on the loop's own signals (no fin feedback needed) and de-rate on it
     limit_cycle.enabled: true
     # answer a detected cycle by de-rating (rate limit and outer gains x limit_cycle.step per

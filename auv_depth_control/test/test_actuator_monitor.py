@@ -127,11 +127,12 @@ def test_laggier_fin_is_found_as_lag(tau, delay):
     assert mon.derating.inner_scale < 1.0 and math.isinf(mon.derating.rate_limit)
 
 
-@pytest.mark.parametrize('floor', [0.5, 0.2])
+@pytest.mark.parametrize('floor', [0.5, 0.2, 0.0])
 def test_the_inner_derating_of_a_long_lag_stops_at_its_floor(floor):
     """A 0.8 s lag asks for inner gains x (0.1 + 0.1) / (tau + 0.1), about x0.2: the answer
-    stops at ``actuator_monitor.min_inner_scale`` (the REMUS's inner loop below about half its
-    gains loses the heave-pitch mode and cycles by metres: docs/actuator.md)."""
+    stops at ``actuator_monitor.min_inner_scale`` (with the REMUS schedule: 0.5, below about
+    half its designed gains the inner loop loses the heave-pitch mode and cycles by metres:
+    docs/schedule.md); 0 = no floor."""
     c = commands(40.0)
     mon, _ = run_monitor(c, fin(c, tau=0.8, noise=0.002), MonitorConfig(min_inner_scale=floor))
     assert mon.finding.kind == 'lag'
@@ -141,7 +142,7 @@ def test_the_inner_derating_of_a_long_lag_stops_at_its_floor(floor):
 
 
 def test_a_floor_out_of_range_is_refused_by_name():
-    for bad in (0.0, 1.5, math.nan):
+    for bad in (-0.1, 1.5, math.nan):
         with pytest.raises(ConfigError, match=r'actuator_monitor\.min_inner_scale'):
             MonitorConfig(min_inner_scale=bad)
 

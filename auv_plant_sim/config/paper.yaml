@@ -375,7 +375,7 @@
     actuator_monitor.recover_time: 120.0
     actuator_monitor.outer_gain_exponent: 0.75
     actuator_monitor.lag_reference_time: 0.1
-    actuator_monitor.min_inner_scale: 0.5
+    actuator_monitor.min_inner_scale: 0.0
     limit_cycle.enabled: false
     limit_cycle.derate: false
     limit_cycle.min_amplitude: 0.05

@@ -272,9 +272,10 @@ CONTROLLER_PARAMS = (
               '(observed / configured rate) ** this', 0.0, 4.0),
     ParamSpec('actuator_monitor.lag_reference_time', 0.1, 'laggier fin: inner gains x (tau_0 '
               '+ this) / (tau + this), s', 0.0, 100.0),
-    ParamSpec('actuator_monitor.min_inner_scale', 0.5, 'laggier fin: the inner gains are never '
-              'de-rated below this fraction (lower ones lose the heave-pitch mode of the REMUS: '
-              'a slow cycle of metres; docs/actuator.md)', 0.01, 1.0),
+    ParamSpec('actuator_monitor.min_inner_scale', 0.0, 'laggier fin: the inner gains are never '
+              'de-rated below this fraction (0 = no floor; 0.5 with the REMUS schedule '
+              'inner_pid.schedule.*: lower gains lose its heave-pitch mode, a slow cycle of '
+              'metres; docs/schedule.md)', 0.0, 1.0),
     ParamSpec('limit_cycle.enabled', True, "detect a limit cycle on the loop's own signals "
               '(no fin feedback needed) and de-rate on it'),
     ParamSpec('limit_cycle.derate', False, 'answer a detected cycle by de-rating (rate limit '
