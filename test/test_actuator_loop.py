@@ -13,6 +13,8 @@ Families:
 - latency: an 80 ms transport delay of the command at 2.5 m/s: found as a laggier fin, the
   inner gains de-rated, the hold of the last 60 s of 300 within 3 cm (2.1 cm measured; 3.1
   cm over 180-240 s: a thin margin; 0.38 m without the monitor).
+- the schedule: a 0.2 rad/s fin behind 80 ms at 2.5 m/s holds with the inner table on
+  (docs/schedule.md), limit-cycles by metres with the fixed gains.
 """
 
 import pytest
@@ -75,3 +77,25 @@ def test_slower_fin_in_a_hold_is_found_as_rate_not_lag():
     assert mon['detections'] and mon['detections'][0][1] == 'rate', mon
     assert 'inner' not in mon['derating'], mon
     assert peak_to_peak(s['t'], s['depth_true']) <= 0.03
+
+
+REMUS_SCHEDULE = ('depth_controller:inner_pid.schedule.enabled:=true',
+                  'depth_controller:actuator_monitor.min_inner_scale:=0.5')
+
+
+@pytest.mark.parametrize('mode', ['pid', 'fuzzy'])
+def test_schedule_holds_a_slower_fin_behind_a_delay_at_2_5(mode):
+    """The issue's hardest slow-fin case, 2.5 m/s, a 0.2 rad/s fin behind an 80 ms command
+    delay: with the inner PID on the table ``inner_pid.schedule.*`` (and the monitor's inner
+    de-rating floored at 0.5: docs/schedule.md) the 10 m step overshoots <= 2 % and the hold
+    stays within 3 cm, the rate found within 11 s; with the fixed gains (the default, which
+    keep table1's issue-9 robustness) it limit-cycles by metres."""
+    slow = ('plant_sim:actuator.rate_limit:=0.2', 'plant_sim:actuator.delay:=0.08')
+    m, info = _run(2.5, mode, slow + REMUS_SCHEDULE)
+    rate = [d for d in info['monitor']['detections'] if d[1] == 'rate']
+    assert rate and rate[0][0] < 11.0, info['monitor']
+    assert m['overshoot_pct'] <= 2.0, m
+    assert m['depth_peak_to_peak_last'] <= 0.03, m
+    if mode == 'pid':
+        fixed, _ = _run(2.5, mode, slow)
+        assert fixed['depth_peak_to_peak_last'] > 0.5, fixed   # the case is a real one
