@@ -129,11 +129,11 @@
     # forward speeds of the inner PID table, m/s, strictly increasing
     inner_pid.schedule.speeds: [0.8, 1.0, 1.5, 2.0, 2.5, 3.0]
     # inner proportional gain at each speed
-    inner_pid.schedule.kp: [1.806, 1.806, 1.806, 1.0211, 0.6577, 1.806]
+    inner_pid.schedule.kp: [1.806, 1.806, 1.806, 1.0211, 0.903, 1.806]
     # inner integral gain at each speed, per s (all 0 or all > 0)
-    inner_pid.schedule.ki: [1.736, 1.736, 1.736, 0.9815, 0.6322, 1.736]
+    inner_pid.schedule.ki: [1.736, 1.736, 1.736, 0.9815, 0.868, 1.736]
     # inner derivative gain at each speed, s (all 0 or all > 0)
-    inner_pid.schedule.kd: [2.002, 2.002, 2.002, 1.1319, 0.7291, 2.002]
+    inner_pid.schedule.kd: [2.002, 2.002, 2.002, 1.1319, 1.001, 2.002]
     # add theta_ff = -(z_ref_rate + T z_ref_accel) / U
     feedforward.enabled: true
     # U for the feed-forward (and the design speed of the scheduled gains), m/s
@@ -272,6 +272,10 @@
     actuator_monitor.outer_gain_exponent: 0.75
     # laggier fin: inner gains x (tau_0 + this) / (tau + this), s
     actuator_monitor.lag_reference_time: 0.1
+    # laggier fin: the inner gains are never de-rated below this fraction (0 = no floor; 0.5 with
+    # the REMUS schedule inner_pid.schedule.*: lower gains lose its heave-pitch mode, a slow cycle
+    # of metres; docs/schedule.md)
+    actuator_monitor.min_inner_scale: 0.0
     # detect a limit cycle on the loop's own signals (no fin feedback needed) and de-rate on it
     limit_cycle.enabled: true
     # answer a detected cycle by de-rating (rate limit and outer gains x limit_cycle.step per
