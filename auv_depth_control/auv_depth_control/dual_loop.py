@@ -427,6 +427,11 @@ class DualLoopController:
             ff = ff - c.feedforward_lead_time * r.accel / u
         if c.heave_feedforward:
             ff = ff + est.heave / u
+        if obs and c.observer.wave_feedforward > 0.0:
+            # Part g of the estimated wave heave rate: with the wave model's phase (a model of
+            # the wave, not a lagging estimate) it takes 1 - g of the wave motion out
+            # (observer.wave_feedforward; docs/waves.md).
+            ff = ff + c.observer.wave_feedforward * est.wave_rate / u
         out.feedforward_pitch = ff
         lim = c.pitch_limit
         band_ok = True if c.integral_band <= 0.0 else o.abs(e) < c.integral_band

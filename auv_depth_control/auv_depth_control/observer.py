@@ -20,6 +20,14 @@ Noise model: the pitch-rate noise (rad/s std per sample) enters as process noise
 input; ``depth_process_noise`` (m/s/sqrt(Hz)) covers unmodelled depth motion (heave, waves,
 the pitch-to-depth kinematics' error); ``heave_process_noise`` (m/s/sqrt(s)) lets w drift, which
 sets how fast a new disturbance is picked up.
+
+Depth noise over speed (``depth_noise_speed`` U_n > 0): below U_n the depth-noise std the
+filter assumes grows as depth_noise (U_n / U)^``depth_noise_exponent``. The speed-scheduled
+outer loop's gain from depth to pitch grows as 1 / U (it is scaled by the design speed over
+U), so with one depth-noise figure the sensor noise reaches the fin 1 / U times more at low
+speed (the REMUS 100 at 0.8-1.0 m/s: RMS fin rate 0.21-0.25 rad/s in a hold against 0.07 at
+3 m/s). Trusting the depth less there lowers the filter's bandwidth as the loop's gain rises.
+At and above U_n the filter is the one above, to the bit.
 """
 
 from dataclasses import dataclass
@@ -46,11 +54,14 @@ class ObserverConfig:
     depth_process_noise: float = 0.01    # m/s/sqrt(Hz), unmodelled depth motion
     heave_process_noise: float = 0.002   # m/s/sqrt(s), random walk of the heave disturbance
     heave_initial_std: float = 0.1       # m/s, std of w after a reset
+    depth_noise_speed: float = 0.0       # m/s, U_n: below it depth_noise x (U_n/U)^exponent
+    depth_noise_exponent: float = 1.0    # the exponent of that schedule
     # Wave model (off: the three-state filter above, unchanged)
     wave_enabled: bool = False           # separate the wave-frequency heave
     wave_period: float = 8.0             # s, centre period of the wave model
     wave_damping: float = 0.5            # relative damping of the wave oscillator (band)
     wave_std: float = 0.1                # m/s, std of the wave heave velocity
+    wave_feedforward: float = 0.0        # g: the loop adds g zeta_dot_hat / U to the pitch
 
     def __post_init__(self):
         for name in ('depth_noise', 'pitch_noise', 'pitch_rate_noise', 'depth_rate_noise',
@@ -60,6 +71,10 @@ class ObserverConfig:
                 raise ConfigError(f'observer.{name}: must be finite and >= 0, got {v}')
         if self.depth_noise <= 0.0:
             raise ConfigError('observer.depth_noise: must be > 0 (the filter fuses depth)')
+        for name in ('depth_noise_speed', 'depth_noise_exponent', 'wave_feedforward'):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ConfigError(f'observer.{name}: must be finite and >= 0, got {v}')
         for name in ('wave_period', 'wave_damping', 'wave_std'):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
@@ -74,6 +89,7 @@ class ObserverEstimate(NamedTuple):
     pitch: float        # rad
     heave: float        # m/s, the constant heave disturbance w
     wave: float = 0.0   # m, the wave-frequency depth motion (wave model on)
+    wave_rate: float = 0.0   # m/s, its rate zeta_dot (wave model on)
 
 
 class DepthObserver:
@@ -102,6 +118,16 @@ class DepthObserver:
         self._sq = c.pitch_rate_noise ** 2
         self._qz = c.depth_process_noise ** 2
         self._qw = c.heave_process_noise ** 2
+        self._nspeed = c.depth_noise_speed
+        self._nexp = 2.0 * c.depth_noise_exponent   # on the variance
+
+    def depth_variance(self, speed):
+        """The depth-measurement variance the filter assumes at ``speed`` (m/s; float or
+        array): depth_noise^2, times (U_n / U)^(2 exponent) below U_n = depth_noise_speed."""
+        if self._nspeed <= 0.0:
+            return self._rz
+        o = self.ops
+        return self._rz * o.maximum(self._nspeed / speed, 1.0) ** self._nexp
 
     @property
     def started(self) -> bool:
@@ -119,8 +145,8 @@ class DepthObserver:
         if self._x is None or self._u is None:
             return None
         if len(self._x) == 5:
-            z, th, w, zeta, _ = self._x
-            return ObserverEstimate(z, -self._u * th + w, th, w, zeta)
+            z, th, w, zeta, zd = self._x
+            return ObserverEstimate(z, -self._u * th + w, th, w, zeta, zd)
         z, th, w = self._x
         return ObserverEstimate(z, -self._u * th + w, th, w)
 
@@ -148,7 +174,7 @@ class DepthObserver:
         u = o.asfloat(speed)
         if self._x is None:
             self._x = (o.asfloat(depth), o.asfloat(pitch), o.zeros_like(depth))
-            rz, rt, rw = self._rz, self._rt, c.heave_initial_std ** 2
+            rz, rt, rw = self.depth_variance(u), self._rt, c.heave_initial_std ** 2
             self._pf = (rz, 0.0, 0.0, 0.0, rt, 0.0, 0.0, 0.0, rw)
             self._q_prev = o.asfloat(pitch_rate)
             self._u = u
@@ -184,7 +210,7 @@ class DepthObserver:
         # -- measurement updates (scalar, sequential): depth (h = e0), then pitch (h = e1),
         # on P' = [[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]]. For h a unit vector
         # e_i: P h = column i, h.P h = P[i][i], K = P h / (P[i][i] + r).
-        s = p00 + self._rz
+        s = p00 + (self._rz if self._nspeed <= 0.0 else self.depth_variance(u))
         k0, k1, k2 = p00 / s, p01 / s, p02 / s
         innov = depth - z
         z, th, w = z + k0 * innov, th + k1 * innov, w + k2 * innov
@@ -253,7 +279,7 @@ class DepthObserver:
             zero = o.zeros_like(depth)
             self._x = [o.asfloat(depth), o.asfloat(pitch), zero, zero, zero]
             sz = c.wave_std / w0   # std of the wave displacement
-            diag = (c.depth_noise ** 2, max(c.pitch_noise ** 2, _R_MIN),
+            diag = (self.depth_variance(u), max(c.pitch_noise ** 2, _R_MIN),
                     c.heave_initial_std ** 2, sz * sz, c.wave_std ** 2)
             self._p = [[diag[i] if i == j else 0.0 for j in range(5)] for i in range(5)]
             self._q_prev = o.asfloat(pitch_rate)
@@ -287,7 +313,7 @@ class DepthObserver:
             self._p = pn
             self._u = u
             self._q_prev = o.asfloat(pitch_rate)
-        self._fuse_n((1.0, 0.0, 0.0, 1.0, 0.0), depth, c.depth_noise ** 2)
+        self._fuse_n((1.0, 0.0, 0.0, 1.0, 0.0), depth, self.depth_variance(u))
         self._fuse_n((0.0, 1.0, 0.0, 0.0, 0.0), pitch, max(c.pitch_noise ** 2, _R_MIN))
         if depth_rate is not None and c.use_depth_rate:
             self._fuse_n((0.0, -u, 1.0, 0.0, 1.0), depth_rate,

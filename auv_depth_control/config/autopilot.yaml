@@ -193,6 +193,12 @@
     observer.heave_process_noise: 0.006
     # std of the heave estimate after a reset, m/s
     observer.heave_initial_std: 0.1
+    # below this forward speed the depth noise the filter assumes grows as depth_noise (speed /
+    # U)^depth_noise_exponent (the outer gain grows as 1/U: less fin activity at low speed), m/s (0
+    # = off)
+    observer.depth_noise_speed: 3.0
+    # exponent of that schedule
+    observer.depth_noise_exponent: 1.25
     # wave filtering: a wave oscillator in the filter takes the wave-frequency depth motion out of
     # the depth and rate the loops use (they neither chase nor amplify waves)
     observer.wave_enabled: false
@@ -202,6 +208,10 @@
     observer.wave_damping: 0.5
     # std of the wave heave velocity, m/s
     observer.wave_std: 0.1
+    # with the wave model: add this fraction of the estimated wave heave rate / U to the pitch
+    # feed-forward (0 = the loop ignores the wave band; 0.5 takes about half of the wave motion
+    # out)
+    observer.wave_feedforward: 0.0
     # state or setpoint older than this is stale, s (at most 10 s: a longer one is no watchdog)
     watchdog.timeout: 0.5
     # command sent while data is stale, rad

@@ -316,6 +316,9 @@
     observer.heave_process_noise: 0.002
     # std of the heave estimate after a reset, m/s
     observer.heave_initial_std: 0.1
+    # depth noise over speed (off in the paper's configuration)
+    observer.depth_noise_speed: 0.0
+    observer.depth_noise_exponent: 1.25
     # wave filtering: a wave oscillator in the filter takes the wave-frequency depth motion out of
     # the depth and rate the loops use (they neither chase nor amplify waves)
     observer.wave_enabled: false
@@ -325,6 +328,8 @@
     observer.wave_damping: 0.5
     # std of the wave heave velocity, m/s
     observer.wave_std: 0.1
+    # fraction of the estimated wave heave rate fed forward (off)
+    observer.wave_feedforward: 0.0
     # state or setpoint older than this is stale, s
     watchdog.timeout: 0.5
     # command sent while data is stale, rad

@@ -23,7 +23,9 @@ CONDITIONAL = {'bumpless_time', 'min_speed', 'outer_pid.anti_windup', 'outer_pid
                # the pitch envelope: only while the predicted pitch passes pitch_limit, and
                # where the holdable pitch at U is below pitch_limit
                'pitch_guard.time', 'pitch_guard.gain', 'reference.hold_pitch.enabled',
-               'reference.hold_pitch.speeds', 'reference.hold_pitch.pitch'}
+               'reference.hold_pitch.speeds', 'reference.hold_pitch.pitch',
+               # the observer's depth noise over speed: only below depth_noise_speed
+               'observer.depth_noise_speed', 'observer.depth_noise_exponent'}
 
 
 @pytest.mark.parametrize('label', ['vehicle pid', 'vehicle fuzzy_lead', 'paper fuzzy_lead'])

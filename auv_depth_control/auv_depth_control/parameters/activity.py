@@ -152,12 +152,13 @@ def parameter_activity(p):
     onames = [f'observer.{k}' for k in (
         'depth_noise', 'pitch_noise', 'pitch_rate_noise', 'depth_rate_noise', 'use_depth_rate',
         'depth_process_noise', 'heave_process_noise', 'heave_initial_std')]
-    onames += [k for k in p if k.startswith('observer.wave')]
+    onames += [k for k in p if k.startswith(('observer.wave', 'observer.depth_noise_'))]
     put('observer.enabled', 'active')
     if obs:
         put(onames, 'active')
         if not p['observer.use_depth_rate']:
             put('observer.depth_rate_noise', 'inactive', 'observer.use_depth_rate is false')
+        _noise_schedule_activity(p, put, sched)
         _wave_activity(p, put)
     else:
         put(onames, 'inactive', 'observer.enabled is false')
@@ -233,6 +234,23 @@ def _envelope_activity(p, put, ref, sched):
     else:
         put(names, 'conditional', 'acts where the holdable pitch at U is below pitch_limit '
             '(on the REMUS 100 below about 0.65 m/s)')
+
+
+def _noise_schedule_activity(p, put, sched):
+    """The observer's depth noise over speed (observer.depth_noise_speed / _exponent)."""
+    if 'observer.depth_noise_speed' not in p:
+        return
+    names = ['observer.depth_noise_speed', 'observer.depth_noise_exponent']
+    un = p['observer.depth_noise_speed']
+    if un <= 0.0:
+        put('observer.depth_noise_exponent', 'inactive', 'observer.depth_noise_speed is 0')
+    elif not sched:
+        ok = un > p['feedforward.speed']
+        put(names, 'conditional' if ok else 'inactive', 'speed_scheduling is off: the filter '
+            f"runs at feedforward.speed, {'below' if ok else 'at or above'} "
+            'depth_noise_speed')
+    else:
+        put(names, 'conditional', f'acts below U = {un:g} m/s')
 
 
 def _wave_activity(p, put):

@@ -58,6 +58,9 @@ _GUARD = dict(time=1.5, gain=2.0)
 # ~0.65 m/s it is less than pitch_limit: the reference plans the dive rate from it there.
 _HOLD = dict(speeds=[0.5, 0.6, 0.8, 1.0, 1.5],
              pitch=[0.1571, 0.2273, 0.4121, 0.6763, 1.5])
+# Observer depth noise over speed (issue 17, low-speed fin activity): the filter trusts the
+# depth less below the design speed, as (3 / U)^1.25 (docs/waves.md).
+_NOISE_SCHEDULE = dict(speed=3.0, exponent=1.25)
 # In force only with ``inner_pid.schedule.enabled`` (and speed_scheduling): a ROS parameter
 # cannot hold an empty list (rcl types an empty array as bytes), so "no schedule" is a flag,
 # not an empty table.
@@ -197,6 +200,12 @@ CONTROLLER_PARAMS = (
               'm/s/sqrt(s)', 0.0, 10.0),
     ParamSpec('observer.heave_initial_std', 0.1, 'std of the heave estimate after a reset, m/s',
               0.0, 10.0),
+    ParamSpec('observer.depth_noise_speed', _NOISE_SCHEDULE['speed'], 'below this forward '
+              'speed the depth noise the filter assumes grows as depth_noise (speed / U)^'
+              'depth_noise_exponent (the outer gain grows as 1/U: less fin activity at low '
+              'speed), m/s (0 = off)', 0.0, 100.0),
+    ParamSpec('observer.depth_noise_exponent', _NOISE_SCHEDULE['exponent'], 'exponent of that '
+              'schedule', 0.0, 4.0),
     ParamSpec('observer.wave_enabled', False, 'wave filtering: a wave oscillator in the '
               'filter takes the wave-frequency depth motion out of the depth and rate the loops '
               'use (they neither chase nor amplify waves)'),
@@ -204,6 +213,9 @@ CONTROLLER_PARAMS = (
     ParamSpec('observer.wave_damping', 0.5, 'relative damping of the wave oscillator (its '
               'band: larger = wider)', 0.01, 2.0),
     ParamSpec('observer.wave_std', 0.1, 'std of the wave heave velocity, m/s', 1e-4, 10.0),
+    ParamSpec('observer.wave_feedforward', 0.0, 'with the wave model: add this fraction of the '
+              "estimated wave heave rate / U to the pitch feed-forward (0 = the loop ignores "
+              'the wave band; 0.5 takes about half of the wave motion out)', 0.0, 1.0),
     ParamSpec('watchdog.timeout', 0.5, 'state or setpoint older than this is stale, s (at '
               'most 10 s: a longer one is no watchdog)', 0.001, 10.0),
     ParamSpec('failsafe.delta_s', 0.0, 'command sent while data is stale, rad', -1.5, 1.5),
