@@ -27,13 +27,16 @@ OFF = ObserverConfig(enabled=True)
 
 
 def _track(cfg, speed, n=1500, seed=4):
+    """A vehicle pitching (theta = 0.05 sin 0.4 t) at ``speed``: the measured depth is its
+    kinematics plus 2 cm of noise."""
     rng = np.random.default_rng(seed)
     obs = DepthObserver(cfg)
     out = []
     for k in range(n):
-        th = 0.05 * math.sin(0.4 * k * DT)
-        out.append(obs.update(DT, 10.0 + 0.02 * rng.standard_normal(), th,
-                              0.02 * math.cos(0.4 * k * DT), speed))
+        t = k * DT
+        z = 10.0 + speed * 0.05 / 0.4 * (math.cos(0.4 * t) - 1.0)   # z_dot = -U theta
+        out.append((obs.update(DT, z + 0.02 * rng.standard_normal(), 0.05 * math.sin(0.4 * t),
+                               0.02 * math.cos(0.4 * t), speed), z))
     return out, obs
 
 
@@ -49,11 +52,11 @@ def test_below_the_speed_the_depth_variance_and_gain_follow_the_schedule():
     for u in (0.8, 1.0, 1.5, 2.5):
         assert obs.depth_variance(u) == pytest.approx(0.02 ** 2 * (3.0 / u) ** 2.5, rel=1e-12)
     assert obs.depth_variance(3.0) == 0.02 ** 2 and obs.depth_variance(5.0) == 0.02 ** 2
-    # The filtered depth follows the noise less at low speed: its std over the run.
+        # The filtered depth follows the noise less at low speed: its error std over the run.
     slow, _ = _track(ON, 1.0)
     slow_off, _ = _track(OFF, 1.0)
-    s_on = np.std([e.depth for e in slow[500:]])
-    s_off = np.std([e.depth for e in slow_off[500:]])
+    s_on = np.std([e.depth - z for e, z in slow[500:]])
+    s_off = np.std([e.depth - z for e, z in slow_off[500:]])
     assert s_on < 0.8 * s_off
 
 

@@ -106,3 +106,60 @@ def test_the_wave_model_batched_equals_the_scalar_filter():
             e = single[i].update(DT, float(zs[k, i]), float(th[k, i]), float(th[k, i]),
                                  float(speed[i]), depth_rate=float(th[k, i]))
             assert abs(e.depth - eb.depth[i]) < 1e-12 and abs(e.wave - eb.wave[i]) < 1e-12
+
+
+def _gain(cfg, period, n_periods=12, amp=0.1):
+    """Steady amplitude ratio filtered depth / measured depth for a depth sinusoid of ``period``
+    (level flight, no noise): the observer's transfer from the measured to the loop's depth."""
+    obs = DepthObserver(cfg)
+    n = int(round(n_periods * period / DT))
+    w0 = 2.0 * math.pi / period
+    out = np.empty(n)
+    for k in range(n):
+        out[k] = obs.update(DT, 10.0 + amp * math.sin(w0 * k * DT), 0.0, 0.0, U).depth
+    # The amplitude of the component at the input's frequency over the second half (a least-
+    # squares fit of sin, cos and a line: the slow start-up transient is not part of it).
+    t = np.arange(n)[n // 2:] * DT
+    a = np.column_stack([np.sin(w0 * t), np.cos(w0 * t), np.ones_like(t), t])
+    c = np.linalg.lstsq(a, out[n // 2:], rcond=None)[0]
+    return math.hypot(c[0], c[1]) / amp
+
+
+def _dive(cfg, n=3000, explained=True):
+    """A 10 m dive at 3 m/s, theta = -0.1 (1 - cos(2 pi t / T)) over T = 10 / (0.1 U), then
+    level (the measured depth is its kinematics, exact; no noise): the largest errors of the
+    filtered depth and of the wave estimate."""
+    obs = DepthObserver(cfg)
+    period = 10.0 / (0.1 * U)
+    w = 2.0 * math.pi / period
+    err, wave = [], []
+    for k in range(n):
+        t = min(k * DT, period)
+        th = -0.1 * (1.0 - math.cos(w * t))
+        q = -0.1 * w * math.sin(w * t) if k * DT < period else 0.0
+        z = U * 0.1 * (t - math.sin(w * t) / w)
+        e = obs.update(DT, z, th, q, U) if explained else obs.update(DT, z, 0.0, 0.0, U)
+        err.append(e.depth - z)
+        wave.append(e.wave)
+    return np.abs(err).max(), np.abs(wave).max()
+
+
+WIDE = ObserverConfig(enabled=True, wave_enabled=True, wave_period=8.0, wave_damping=1.0,
+                      wave_std=0.5)
+
+
+def test_the_wave_model_attenuates_the_band_and_passes_the_step_frequencies():
+    """The filtered depth the loops use, against a measured depth sinusoid (motion that the
+    pitch does not explain): in the wave band (5-15 s) the wide wave model passes at most a
+    fifth of it where the filter without it passes it whole. A 10 m dive, whose depth the
+    measured pitch explains, passes untouched: the filtered depth within 1 cm of the true one
+    and the wave estimate below 1 cm (the model attenuates unexplained motion only; slow
+    unexplained motion, a constant heave, is heave: test_a_constant_heave_is_heave_not_wave)."""
+    off = ObserverConfig(enabled=True)
+    for period in (5.0, 8.0, 12.0, 15.0):
+        assert _gain(off, period) > 0.95
+        assert _gain(WIDE, period) < 0.2
+    err, wave = _dive(WIDE)
+    assert err < 0.01 and wave < 0.01
+    _, unexplained = _dive(WIDE, explained=False)   # the same depth without its pitch
+    assert unexplained > 0.1
