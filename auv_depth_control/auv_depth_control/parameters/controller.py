@@ -214,7 +214,7 @@ CONTROLLER_PARAMS = (
               'band: larger = wider)', 0.01, 2.0),
     ParamSpec('observer.wave_std', 0.1, 'std of the wave heave velocity, m/s', 1e-4, 10.0),
     ParamSpec('observer.wave_feedforward', 0.0, 'with the wave model: add this fraction of the '
-              "estimated wave heave rate / U to the pitch feed-forward (0 = the loop ignores "
+              'estimated wave heave rate / U to the pitch feed-forward (0 = the loop ignores '
               'the wave band; 0.5 takes about half of the wave motion out)', 0.0, 1.0),
     ParamSpec('watchdog.timeout', 0.5, 'state or setpoint older than this is stale, s (at '
               'most 10 s: a longer one is no watchdog)', 0.001, 10.0),
