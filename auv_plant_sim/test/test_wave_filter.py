@@ -163,3 +163,15 @@ def test_the_wave_model_attenuates_the_band_and_passes_the_step_frequencies():
     assert err < 0.01 and wave < 0.01
     _, unexplained = _dive(WIDE, explained=False)   # the same depth without its pitch
     assert unexplained > 0.1
+
+
+def test_the_wave_feedforward_takes_part_of_the_wave_out():
+    """observer.wave_feedforward 0.5 under an 8 s wave at 3 m/s (pid): the true depth moves
+    less than uncontrolled (the wave model alone leaves it at about 1.1x)."""
+    tail = slice(-3000, None)
+    uncontrolled = 2.0 * 0.1 * 8.0 / (2.0 * math.pi)
+    alone = np.ptp(_loop(default_controller_config(mode='pid', **WAVE), 8.0)[tail])
+    ff = np.ptp(_loop(default_controller_config(
+        mode='pid', **WAVE, **{'observer.wave_feedforward': 0.5}), 8.0)[tail])
+    assert alone > 1.0 * uncontrolled
+    assert ff < 0.85 * uncontrolled
