@@ -1,9 +1,9 @@
 """The README's commands, run as written: every ```bash block, in order, from the repository
 root in a fresh bash (each block must work on its own, as a newcomer pastes it).
 
-One adaptation, said here: the quick start's test command (`bash scripts/test.sh ...`) runs
-with `--collect-only` added, so that it sets up, lints, type-checks and collects every test
-but does not run the suite from inside the suite (CI runs exactly that command: .ci/run).
+One adaptation, said here: the quick start's test command (`bash scripts/test.sh`, what CI
+runs through .ci/run) gets `-m 'not timing' --collect-only -q` added, so that it sets up, lints,
+type-checks and collects the tests but does not run the suite from inside the suite.
 Blocks that use `ros2` skip, with the reason, where the ros2 command line is absent.
 
 The table of executables: each one runs by its bare name after `source scripts/env.sh`, and
@@ -46,8 +46,9 @@ def test_readme_block_runs(index, domain_id):
     code = blocks()[index]
     if 'ros2 ' in code:
         require_ros2('launch', 'lifecycle')
-    code = code.replace("bash scripts/test.sh -m 'not timing'",
-                        "bash scripts/test.sh -m 'not timing' --collect-only -q")
+    code = re.sub(r'^bash scripts/test\.sh\b(.*)$',
+                  r"bash scripts/test.sh\1 -m 'not timing' --collect-only -q", code,
+                  flags=re.MULTILINE)
     if 'out/quickstart' in code:
         shutil.rmtree(os.path.join(REPO, 'out', 'quickstart'), ignore_errors=True)
     r = subprocess.run(['bash', '-e', '-o', 'pipefail', '-c', code], cwd=REPO,
