@@ -22,7 +22,7 @@ at every speed point and a parameter overlay for the controller.
 - Observer noise levels from the data (the residual std of each channel).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
@@ -33,6 +33,7 @@ from auv_depth_control.design import (
     inner_margins,
     margins,
     PitchPlant,
+    rate_limiter_df,
     SCHEDULE_TARGETS,
     VEHICLE_MODELS,
 )
@@ -78,8 +79,19 @@ class Targets:
     ms: float = 1.8             # maximum sensitivity of the inner loop (noise, robustness)
     outer_pm: float = 50.0
     outer_gm: float = 10.0
-    fin_reserve: float = 0.5    # fraction of delta_limit a steady pitch may use
-    separation: float = 0.2     # outer crossover <= this x the slowest inner crossover
+    # Fraction of delta_limit the steady pitch of pitch_limit may use: the whole fin, because
+    # the reference plans its dive rate as speed_margin (0.87) U sin(pitch_limit), so that a
+    # steady dive at that rate holds 0.87 of that pitch with 0.87 of the fin, and the pitch
+    # guard pulls the bound back beyond it. Half of it (0.5, before) gave table1 a pitch
+    # limit of 0.12 rad, a 0.31 m/s dive rate: too slow for a 10 m step in 20 s and for the
+    # issue-9 sinusoid (0.52 m/s peak rate).
+    fin_reserve: float = 1.0
+    fin_rate: float = 0.1       # rad/s, RMS stern-plane rate at the hold with the data's noise
+    # Outer crossover <= this x the slowest inner crossover. With the outer loop's margins
+    # taken through the inner loop as it tracks (derivative on the measurement), 0.2 was
+    # binding and left table1's sinusoid at 0.0503 m RMS; with it off (1.0) the 1 m step
+    # overshot 2.9 %.
+    separation: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -191,7 +203,105 @@ def _inner_fr(pt, g, tau, delay, w=W):
     return -cap * g_th, cap, g_z
 
 
+# The PID shapes the grid design tries: the integral zero ki / kp (rad/s) and the derivative
+# time kd / kp (s); the loop gain kp is the third axis, evaluated at once for every value.
+_ZI = np.geomspace(0.02, 5.0, 18)
+_TD = np.concatenate([[0.0], np.geomspace(0.05, 6.0, 16)])
+_WG = np.logspace(-2.5, 2.5, 700)
+# The integral zero at most this fraction of the inner crossover: a zero closer to it (what
+# maximizing ki alone picks) gives the pitch loop an overshoot and a slow tail that the depth
+# loop then shows as a step overshoot, and a loop that a rate-saturated fin (a lower effective
+# gain) pushes towards the PI's phase lag.
+ZERO_FRACTION = 0.25
+
+
+def grid_inner(plant, act: Actuator, tg: Targets, dt=0.02, tf=0.05, k_range=(0.05, 20.0),
+               hf_max=60.0):
+    """Inner PID candidates on ``plant`` (design.PitchPlant), best first: on the grid of
+    shapes (ki / kp in ``_ZI``, kd / kp in ``_TD``) x loop gains kp (geometric, ``k_range``),
+    the margins of L(s) = C A e^(-s (dt/2 + latency)) N(-G) (lag, hold, latency budget, the
+    rate limiter's describing function N as in design.inner_margins) evaluated for every kp of
+    a shape at once (the phase of L does not depend on kp: the phase crossovers and the phase
+    at each gain crossover are looked up, not searched). Feasible: PM >= tg.pm, |GM| >=
+    tg.gm, DM >= tg.dm (every crossover), Ms <= tg.ms, kp + kd / tf <= hf_max, the integral
+    zero <= ZERO_FRACTION x the crossover. Ranked by ki (MIGO within that shape bound).
+    Returns [(ki, PidGains)] (stability is checked by the caller with design.inner_margins:
+    the count of encirclements is not in this screen)."""
+    w = _WG
+    s = 1j * w
+    lag = 1.0 / (act.time_constant * s + 1.0) if act.time_constant > 0.0 else 1.0
+    n_rl = rate_limiter_df(SCHEDULE_TARGETS['rate_x'], 512)
+    base = -plant.response(s) * lag * np.exp(-s * (0.5 * dt + act.latency)) * n_rl
+    kps = np.geomspace(k_range[0], k_range[1], 90)
+    stable_plant = plant.unstable_poles(1e-9) == 0
+    out = []
+    for td in _TD:
+        d = td * s / (tf * s + 1.0)
+        for zi in _ZI:
+            l1 = (1.0 + zi / s + d) * base
+            ph = np.unwrap(np.angle(l1))
+            lag_to = (np.degrees(ph) + 180.0) % 360.0
+            pm_w = np.minimum(lag_to, 360.0 - lag_to)
+            dm_w = np.radians(lag_to) / w
+            kk = np.floor((ph + np.pi) / (2 * np.pi))
+            jp = np.nonzero(np.diff(kk) != 0)[0]
+            g_p = np.sqrt(np.abs(l1[jp]) * np.abs(l1[jp + 1]))
+            lm = np.log(kps[:, None] * np.abs(l1)[None, :])
+            cross = np.sign(lm[:, :-1]) != np.sign(lm[:, 1:])
+            has = cross.any(axis=1)
+            pm = np.where(cross, pm_w[None, :-1], np.inf).min(axis=1)
+            dm = np.where(cross, dm_w[None, :-1], np.inf).min(axis=1)
+            wc = np.where(cross, w[None, :-1], 0.0).max(axis=1)
+            gdb = 20.0 * np.log10(kps[:, None] * g_p[None, :])
+            if not len(jp):
+                gm = np.full(len(kps), np.inf)
+            elif stable_plant:
+                # An open-loop stable plant: every phase crossover below 1 (a gain rise
+                # destabilizes; above 1 the loop encircles -1).
+                gm = np.where((gdb < 0.0).all(axis=1), -gdb.max(axis=1), -np.inf)
+            else:
+                gm = np.abs(gdb).min(axis=1)
+            ms = np.max(1.0 / np.abs(1.0 + kps[:, None] * l1[None, :]), axis=1)
+            ok = (has & (pm >= tg.pm) & (gm >= tg.gm) & (dm >= tg.dm) & (ms <= tg.ms)
+                  & (kps * (1.0 + td / tf) <= hf_max) & (zi <= ZERO_FRACTION * wc))
+            for kp in kps[ok]:
+                out.append((float(kp * zi), PidGains(kp=float(kp), ki=float(kp * zi),
+                                                     kd=float(kp * td), derivative_filter=tf,
+                                                     name='inner_pid')))
+    out.sort(key=lambda c: -c[0])
+    return out
+
+
 def design_inner_at(pt: LinearPoint, act: Actuator, tg: Targets, dt=0.02, rel=0.2, seed=1):
+    """The inner PID at one speed point: the best of ``grid_inner``'s candidates (the largest
+    ki with the integral zero well below the crossover) whose closed loop
+    design.inner_margins finds stable and within the targets on the pitch plant, stable on
+    the full heave-pitch form and on every uncertainty corner. Where no candidate
+    passes, the differential evolution of ``design_inner_de`` (the most robust design where
+    the targets cannot all be met). Returns (gains, margins, corners stable)."""
+    plant = pt.pitch_only().pitch_plant()
+    full = pt.pitch_plant()
+    k = abs(_REFERENCE_PITCH.response(np.array([1j]))[0]) / abs(
+        plant.response(np.array([1j]))[0])
+    corners = [pt.pitch_only().scaled(f, d).pitch_plant() for f in (1 - rel, 1 + rel)
+               for d in (1 - rel, 1 + rel)]
+    cands = grid_inner(plant, act, tg, dt, 0.05, (0.05 * k, 20.0 * k),
+                       SCHEDULE_TARGETS['max_hf_gain'] * k)
+    for _, g in cands[:40]:
+        m = inner_margins(plant, g, act.time_constant, dt, act.latency,
+                          SCHEDULE_TARGETS['rate_x'])
+        if not (m.stable and m.phase_margin_deg >= tg.pm - 0.05
+                and m.gain_margin_db >= tg.gm - 0.05 and m.delay_margin_s >= tg.dm - 1e-3):
+            continue
+        if full is not plant and not inner_margins(full, g, act.time_constant, dt).stable:
+            continue
+        if all(inner_margins(c, g, act.time_constant, dt, act.latency).stable
+               for c in corners):
+            return g, m, True
+    return design_inner_de(pt, act, tg, dt, rel, seed)
+
+
+def design_inner_de(pt: LinearPoint, act: Actuator, tg: Targets, dt=0.02, rel=0.2, seed=1):
     """The inner PID at one speed point (the module docstring), seeded with the shipped gains
     scaled by the fin's authority |theta/delta_s| at 1 rad/s against the REMUS 100's at
     1.5 m/s, the search box scaled alike. Returns (gains, margins, corners stable)."""
@@ -211,26 +321,42 @@ def design_inner_at(pt: LinearPoint, act: Actuator, tg: Targets, dt=0.02, rel=0.
     return g, m, ok
 
 
-def design_outer(points, design_index, act, tg, dt=0.02, max_crossover=math.inf):
+# The outer loop's derivative time kd / kp, s: at least 1 s (the depth loop's damping comes
+# from it; 0.5 s, which the highest crossover alone picks, gave table1's 1 m step a 13 %
+# overshoot at 80 deg of phase margin).
+OUTER_KD_RATIOS = (1.0, 2.0, 4.0)
+
+
+def design_outer(points, design_index, act, tg, dt=0.02, max_crossover=math.inf, fixed=None):
     """Outer PD+I at the design speed, margins checked at every speed point (scheduled: the
     controller scales its output by U_d / U): the highest worst-case crossover on a grid of
-    (kp, kd), ki = kp w_c / 8. ``points``: [(LinearPoint, inner gains)]."""
+    (kp, kd / kp in OUTER_KD_RATIOS), ki = kp w_c / 8. ``points``: [(LinearPoint, inner
+    gains)]. ``fixed`` (PidGains): no search, the margins of those gains."""
     u_d = points[design_index][0].speed
     s = 1j * W
     parts = []
     for pt, g in points:
         lo, cap, g_z = _inner_fr(pt.pitch_only(), g, act.time_constant,
                                  0.5 * dt + act.latency)
-        # z per unit of outer output: theta_ref = -v (U_d / U) -> -C A P -> fin -> z.
-        parts.append((u_d / pt.speed) * g_z * cap / (1.0 + lo))
+        # z per unit of outer output: theta_ref = -v (U_d / U) -> -C A P -> fin -> z. The
+        # inner derivative acts on the measured pitch rate (inner_pid.derivative_on
+        # measurement), not on the pitch reference: theta_ref reaches the fin through
+        # kp + ki / s only (with the whole C here, as before, the outer loop was designed for
+        # a pitch loop that tracks faster than it does: 11 % overshoot on a 1 m step).
+        ref = cap if g.derivative_on == 'error' else cap * _pid_fr(
+            replace(g, kd=0.0), s) / _pid_fr(g, s)
+        parts.append((u_d / pt.speed) * g_z * ref / (1.0 + lo))
 
     def loops(kp, ki, kd):
         c = kp + ki / s + kd * s
         return [margins(c * z, W) for z in parts]
 
+    if fixed is not None:
+        return fixed, loops(fixed.kp, fixed.ki, fixed.kd)
     best = None
-    for kp in np.geomspace(0.01, 1.5, 24):
-        for kd_ratio in (0.5, 1.0, 2.0, 4.0):
+    # 2 % steps of kp (24 steps over the range, before, left the best up to 24 % short).
+    for kp in np.geomspace(0.01, 1.5, 254):
+        for kd_ratio in OUTER_KD_RATIOS:
             kd = kp * kd_ratio
             wc = min(m.crossover for m in loops(kp, 0.0, kd))
             if not (math.isfinite(wc) and wc > 0.0):
@@ -266,13 +392,8 @@ class StepCheck:
                     and self.hold_p2p <= p2p)
 
 
-def step_check(pt: LinearPoint, values: dict, act: Actuator, dt=0.02, noise=0.02,
-               duration=120.0, step=10.0, seed=7) -> StepCheck:
-    """Run the controller parameters ``values`` on ``pt`` (module docstring of StepCheck),
-    through the simulator's closed loop of the nodes: the ``identified_step`` entry point of
-    the ``design.VEHICLE_MODELS`` group (auv_plant_sim's ``studies.simulate``), so that the
-    check steps the one plant and the one controller the nodes run. ImportError without it
-    (a vehicle-only install: ``refine_nonlinear`` then says the check did not run)."""
+def _identified_run(pt, values, act, noise, duration, step, seed, with_fin=False):
+    """The ``identified_step`` entry point (auv_plant_sim) on ``pt`` with ``values``."""
     from importlib.metadata import entry_points
     found = [e for e in entry_points(group=VEHICLE_MODELS) if e.name == 'identified_step']
     if not found:
@@ -280,12 +401,34 @@ def step_check(pt: LinearPoint, values: dict, act: Actuator, dt=0.02, noise=0.02
                           '(auv_plant_sim provides it)')
     from auv_depth_control.parameters.controller import CONTROLLER_PARAMS
     names = {sp.name for sp in CONTROLLER_PARAMS}
-    t, z, theta = found[0].load()(
+    extra = {'with_fin': True} if with_fin else {}
+    return found[0].load()(
         pt.a, pt.b, pt.depth_row, pt.speed, pt.drag or (0.0, 0.0, 0.0, 0.0),
         {k: v for k, v in values.items() if k in names},
         {'limit': act.limit, 'rate_limit': act.rate_limit,
          'time_constant': act.time_constant, 'delay': act.latency},
-        noise, duration, step, seed)
+        noise, duration, step, seed, **extra)
+
+
+def hold_fin_rate(pt: LinearPoint, values: dict, act: Actuator, noise: float,
+                  duration=100.0, window=60.0, seed=6) -> float:
+    """RMS stern-plane command rate (rad/s) over the last ``window`` s of a hold on ``pt``
+    with depth noise ``noise`` (m std): the noise response the issue-9 hold target bounds."""
+    t, _, _, fin = _identified_run(pt, values, act, noise, duration, 0.0, seed, True)
+    t, fin = np.asarray(t, float), np.asarray(fin, float)
+    m = t >= t[-1] - window
+    rate = np.diff(fin[m]) / np.diff(t[m])
+    return float(np.sqrt(np.mean(rate * rate))) if len(rate) else math.nan
+
+
+def step_check(pt: LinearPoint, values: dict, act: Actuator, dt=0.02, noise=0.02,
+               duration=120.0, step=10.0, seed=7) -> StepCheck:
+    """Run the controller parameters ``values`` on ``pt`` (module docstring of StepCheck),
+    through the simulator's closed loop of the nodes: the ``identified_step`` entry point of
+    the ``design.VEHICLE_MODELS`` group (auv_plant_sim's ``studies.simulate``), so that the
+    check steps the one plant and the one controller the nodes run. ImportError without it
+    (a vehicle-only install: ``refine_nonlinear`` then says the check did not run)."""
+    t, z, theta = _identified_run(pt, values, act, noise, duration, step, seed)
     z = np.asarray(z, float)
     if not np.all(np.isfinite(z)):
         return StepCheck(math.inf, math.inf, math.inf)
@@ -295,16 +438,22 @@ def step_check(pt: LinearPoint, values: dict, act: Actuator, dt=0.02, noise=0.02
                      float(tail.max() - tail.min()), float(np.max(np.abs(theta))))
 
 
+# Where the hold's fin rate misses its target: that point's inner kp bounded by
+# min(HF_STEP, 0.9 target / measured) x the design's, at most MAX_ATTEMPTS designs in all.
+HF_STEP, MAX_ATTEMPTS = 0.85, 4
 # The gain factors the nonlinear check tries on a point's linear design, in order.
 GAIN_FACTORS = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
 
 
 def tune_family(family, act: Actuator = Actuator(), tg: Targets = Targets(), dt=0.02,
-                noise=None, pitch_limit_max=0.31, progress=None):
+                noise=None, pitch_limit_max=0.31, progress=None, inner_scale=None, outer=None):
     """Design the scheduled autopilot for ``family`` [(LinearPoint, PlantModel, rel_ci)]:
     the small-signal model of each speed point, its structured form, and the largest
     relative 95 % interval of its pitch coefficients (the corners are at max(uncertainty,
-    rel_ci), at most 0.5)."""
+    rel_ci), at most 0.5). ``inner_scale``: {speed: a factor on the designed inner PID}
+    (``main`` sets it below 1 where the hold's fin rate misses); ``outer``: the outer gains
+    to keep (their margins are recomputed), instead of designing them."""
+    inner_scale = inner_scale or {}
     family = sorted(family, key=lambda f: f[0].speed)
     if not family:
         raise ConfigError('tune: the family is empty')
@@ -316,7 +465,11 @@ def tune_family(family, act: Actuator = Actuator(), tg: Targets = Targets(), dt=
         if progress:
             progress(f'inner loop at {pt.speed:g} m/s ({i + 1}/{len(family)})')
         rel = min(0.5, max(tg.uncertainty, rel_ci))
-        inner.append((pt, model) + design_inner_at(pt, act, tg, dt, rel))
+        g, m, ok = design_inner_at(pt, act, tg, dt, rel)
+        c = inner_scale.get(pt.speed, 1.0)
+        if c != 1.0:
+            g, m, ok = _scaled_inner(pt, g, c, act, dt, rel)
+        inner.append((pt, model, g, m, ok))
     design_index = len(family) // 2
     if progress:
         progress(f'outer loop at {speeds[design_index]:g} m/s, checked at every point')
@@ -324,7 +477,7 @@ def tune_family(family, act: Actuator = Actuator(), tg: Targets = Targets(), dt=
     # that the pitch loop (and the fin's rate limit) keeps up with what it asks.
     w_inner = min(m.crossover for _, _, _, m, _ in inner)
     outer, outer_ms = design_outer([(pt, g) for pt, _, g, _, _ in inner], design_index, act,
-                                   tg, dt, max_crossover=tg.separation * w_inner)
+                                   tg, dt, max_crossover=tg.separation * w_inner, fixed=outer)
     points = []
     for (pt, model, g, m, ok), mo in zip(inner, outer_ms):
         k_dc = abs(pt.pitch_plant().response(np.array([1e-9j]))[0])
@@ -355,6 +508,11 @@ def overlay(result: TuneResult, supported: set, mode='pid') -> tuple[dict, list[
          'min_speed': round(0.8 * pts[0].speed, 3),
          'reference.enabled': True, 'reference.max_rate': round(result.max_rate, 4),
          'reference.speed_margin': 0.87, 'observer.enabled': True,
+         # This vehicle's holdable pitch per speed point (the shipped table is the REMUS
+         # 100's: left in force it would bound another vehicle's dive rate by the REMUS's).
+         'reference.hold_pitch.enabled': True,
+         'reference.hold_pitch.speeds': [float(x.speed) for x in pts],
+         'reference.hold_pitch.pitch': [round(x.pitch_hold, 4) for x in pts],
          'outer_pid.kp': round(result.outer.kp, 5), 'outer_pid.ki': round(result.outer.ki, 5),
          'outer_pid.kd': round(result.outer.kd, 5)}
     if 'inner_pid.schedule.speeds' in supported:
@@ -384,14 +542,15 @@ def overlay(result: TuneResult, supported: set, mode='pid') -> tuple[dict, list[
     return p, notes
 
 
-def refine_nonlinear(result: TuneResult, values: dict, progress=None):
+def refine_nonlinear(result: TuneResult, values: dict, progress=None, noise=0.02):
     """The nonlinear check of every speed point (``step_check`` on the identified model with
     the overlay ``values`` over the controller's defaults), and where it misses, the point's
     inner gains raised by the first of ``GAIN_FACTORS`` that meets it (a vehicle whose
     heave-pitch is open-loop unstable needs a minimum loop gain, and a rate-saturated fin
     lowers the effective gain: the linear margins do not show it). Returns (values, rows):
     rows [(speed, factor, StepCheck, inner margins at the chosen gains)]; factor None where
-    no factor meets it (the gains stay as designed)."""
+    no factor meets it (the gains stay as designed). Then a hold with the depth noise
+    ``noise`` (m std) at each point: rows gain its RMS fin rate (``hold_fin_rate``)."""
     values = dict(values)
     act = result.actuator
     rows = []
@@ -419,8 +578,71 @@ def refine_nonlinear(result: TuneResult, values: dict, progress=None):
             derivative_filter=pt.inner.derivative_filter, name='inner_pid')
         m = inner_margins(lin.pitch_only().pitch_plant(), g, act.time_constant, result.dt,
                           act.latency, SCHEDULE_TARGETS['rate_x'])
-        rows.append((pt.speed, chosen, check, m))
-    return values, rows
+        rows.append([pt.speed, chosen, check, m])
+    for row, pt in zip(rows, result.points):
+        if progress:
+            progress(f'hold with {noise:g} m depth noise at {pt.speed:g} m/s (fin rate)')
+        row.append(hold_fin_rate(pt.linear, values, act, noise))
+    return values, [tuple(r) for r in rows]
+
+
+def _scaled_inner(pt, g, c, act, dt, rel):
+    """The inner PID ``g`` x ``c`` (kp, ki, kd: its shape kept) at ``pt``: (gains, margins,
+    corners stable) as design_inner_at returns them."""
+    g = replace(g, kp=c * g.kp, ki=c * g.ki, kd=c * g.kd)
+    m = inner_margins(pt.pitch_only().pitch_plant(), g, act.time_constant, dt, act.latency,
+                      SCHEDULE_TARGETS['rate_x'])
+    corners = [pt.pitch_only().scaled(f, d).pitch_plant() for f in (1 - rel, 1 + rel)
+               for d in (1 - rel, 1 + rel)]
+    ok = all(inner_margins(q, g, act.time_constant, dt, act.latency).stable for q in corners)
+    full = pt.pitch_plant()
+    ok = ok and (len(pt.b) == 2 or inner_margins(full, g, act.time_constant, dt).stable)
+    return g, m, ok
+
+
+def _with_inner(values, i, g):
+    """``values`` with the schedule's point ``i`` set to the gains ``g``."""
+    v = dict(values)
+    for k in ('kp', 'ki', 'kd'):
+        row = list(v[f'inner_pid.schedule.{k}'])
+        row[i] = round(getattr(g, k), 5)
+        v[f'inner_pid.schedule.{k}'] = row
+    return v
+
+
+def noise_bounds(result: TuneResult, values: dict, family, noise: float, progress=None):
+    """The factor on the inner PID of each speed point where the hold with depth noise
+    ``noise`` makes the fin move faster than ``targets.fin_rate`` (RMS): at each point, a hold
+    on the identified model (``hold_fin_rate``) with the designed gains, and while it misses,
+    the point's kp, ki and kd x min(HF_STEP, 0.9 target / measured) (the noise's fin rate
+    grows about with the inner gain; its shape is kept: a bound on kp alone let the design
+    move to a large kd / kp, whose slow pitch tracking overshot table1's 1 m step by 11 %;
+    at most MAX_ATTEMPTS - 1 steps, and only while the closed loop stays stable on the
+    plant, its full form and the corners; the other points and the outer loop stay as
+    designed). Returns {speed: factor} for ``tune_family(inner_scale=...)``: {} when the
+    schedule is not in ``values`` or every point meets it."""
+    tg, act = result.targets, result.actuator
+    bounds = {}
+    if 'inner_pid.schedule.kp' not in values:
+        return bounds
+    fam = {f[0].speed: f for f in family}
+    for i, pt in enumerate(result.points):
+        c, trial = 1.0, values
+        rel = min(0.5, max(tg.uncertainty, fam[pt.speed][2]))
+        for attempt in range(MAX_ATTEMPTS):
+            if progress:
+                progress(f'hold with {noise:.3g} m depth noise at {pt.speed:g} m/s, inner '
+                         f'gains x {c:.3g} (fin rate)')
+            fr = hold_fin_rate(pt.linear, trial, act, noise)
+            if fr <= tg.fin_rate or attempt == MAX_ATTEMPTS - 1:
+                break
+            c_new = c * min(HF_STEP, 0.9 * tg.fin_rate / fr)
+            g, m, ok = _scaled_inner(pt.linear, pt.inner, c_new, act, result.dt, rel)
+            if not (m.stable and ok):
+                break
+            c = bounds[pt.speed] = c_new
+            trial = _with_inner(values, i, g)
+    return bounds
 
 
 def load_family(path):
@@ -516,14 +738,25 @@ def main(argv=None):
         family, noise = load_family(args.family)
         act = Actuator(limit=args.limit, rate_limit=args.rate_limit,
                        time_constant=args.lag, latency=args.latency)
-        res = tune_family(family, act, Targets(), 1.0 / args.rate, noise, progress=say)
-        values, notes = overlay(res, {s.name for s in CONTROLLER_PARAMS}, args.mode)
+        tg = Targets()
+        depth_noise = float(noise.get('depth') or 0.02)
+        names = {s.name for s in CONTROLLER_PARAMS}
+        res = tune_family(family, act, tg, 1.0 / args.rate, noise, progress=say)
+        values, notes = overlay(res, names, args.mode)
         try:
-            values, checks = refine_nonlinear(res, values, progress=say)
+            scale = noise_bounds(res, values, family, depth_noise, say)
+            if scale:
+                say(f'the hold moved the fin faster than {tg.fin_rate} rad/s at '
+                    f'{sorted(scale)} m/s: the inner gains lowered there')
+                # The outer loop kept: a lower inner kp then lowers the noise's path.
+                res = tune_family(family, act, tg, 1.0 / args.rate, noise, progress=say,
+                                  inner_scale=scale, outer=res.outer)
+                values, notes = overlay(res, names, args.mode)
+            values, checks = refine_nonlinear(res, values, say, depth_noise)
         except ImportError as e:   # a vehicle-only install: no simulator to step
             checks = []
-            notes.append(f'the nonlinear step check did not run ({e}): verify the overlay '
-                         'in simulation before a vehicle uses it')
+            notes.append(f'the nonlinear step and hold checks did not run ({e}): verify the '
+                         'overlay in simulation before a vehicle uses it')
     except ConfigError as e:
         print(f'tune: {e}', file=sys.stderr)
         return 2
@@ -531,18 +764,21 @@ def main(argv=None):
     missed = [pt.speed for pt in res.points if not pt.met(res.targets)]
     if checks:
         table += ['', '| U m/s | inner gains x | 10 m step overshoot % | hold p2p m | max pitch '
-                  'rad | inner PM deg | GM dB | DM s (at these gains) | step check |',
-                  '|' + '---|' * 9]
-        for u, c, ch, m in checks:
+                  'rad | inner PM deg | GM dB | DM s (at these gains) | step check | hold fin '
+                  f'rate rad/s ({depth_noise:.3g} m noise) |', '|' + '---|' * 10]
+        for u, c, ch, m, fr in checks:
             table.append(f'| {u:g} | {"-" if c is None else f"{c:g}"} | {ch.overshoot:.2f} | '
                          f'{ch.hold_p2p:.3f} | {ch.max_pitch:.3f} | {m.phase_margin_deg:.1f} | '
                          f'{m.gain_margin_db:.1f} | {m.delay_margin_s:.3f} | '
-                         f'{"met" if c is not None else "MISSED"} |')
-        missed_nl = [u for u, c, _, _ in checks if c is None]
+                         f'{"met" if c is not None else "MISSED"} | {fr:.3f}'
+                         f'{"" if fr <= res.targets.fin_rate else " MISSED"} |')
+        missed_nl = [u for u, c, _, _, fr in checks
+                     if c is None or not fr <= res.targets.fin_rate]
         if missed_nl:
-            print(f'tune: the nonlinear step check MISSED at {missed_nl} m/s', file=sys.stderr)
+            print(f'tune: the nonlinear step or hold check MISSED at {missed_nl} m/s',
+                  file=sys.stderr)
         tg = res.targets
-        raised = [u for u, c, _, m in checks if c not in (None, 1.0) and not (
+        raised = [u for u, c, _, m, _ in checks if c not in (None, 1.0) and not (
             m.stable and m.phase_margin_deg >= tg.pm - 0.05 and m.gain_margin_db >= tg.gm - 0.05
             and m.delay_margin_s >= tg.dm - 1e-3)]
         if raised:

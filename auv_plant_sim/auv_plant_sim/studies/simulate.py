@@ -213,14 +213,15 @@ def simulate(values, duration=None, injector=None):
 
 
 def identified_step(a, b, depth_row, speed, drag, controller, actuator, noise=0.0,
-                    duration=120.0, step=10.0, seed=7):
+                    duration=120.0, step=10.0, seed=7, with_fin=False):
     """A ``step`` m depth step from 5 m on an identified model, the closed loop of the nodes
     (``simulate``: the plant, the setpoint, the controller's Autopilot and actuator monitor)
     with the controller parameters ``controller`` ({name: value} over the shipped file) and
     the stated ``actuator`` {limit, rate_limit, time_constant, delay}. ``a``/``b``/
     ``depth_row``: the fit's linear part (states [q, theta] with a pitch fit, [w, q, theta]
     and the cross-flow ``drag`` (Z_ww, Z_qq, M_ww, M_qq) with a heave-pitch fit; identify's
-    plant files). Returns (t, true depth, true pitch). Registered as ``identified_step`` in
+    plant files). Returns (t, true depth, true pitch), and the commanded stern plane with
+    ``with_fin`` (``step`` 0: a hold, for the noise response). Registered as ``identified_step`` in
     the ``auv_depth_control.vehicle_models`` entry points for ``tune`` (which runs no
     simulator of its own)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -249,6 +250,8 @@ def identified_step(a, b, depth_row, speed, drag, controller, actuator, noise=0.
         for spec in specs:
             values[node][spec.name] = check_value(spec, values[node][spec.name])
     series, _ = simulate(values, duration=duration)
+    if with_fin:
+        return series['t'], series['depth_true'], series['pitch_true'], series['delta_s']
     return series['t'], series['depth_true'], series['pitch_true']
 
 
