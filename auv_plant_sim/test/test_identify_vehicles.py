@@ -63,6 +63,24 @@ def test_identify_then_tune_on_table1_writes_an_overlay_with_the_margins(tmp_pat
     assert p['inner_pid.schedule.enabled'] is True
     assert p['inner_pid.schedule.speeds'] == [pytest.approx(3.0)]
     assert '| met |' in out.read_text()
+    # The issue-9 rows the design aims at, on the true table1 with 2 cm depth noise: the
+    # 1 m step (overshoot <= 2 %; the ki-only design overshot 7.7 %) and the hold's fin
+    # rate (RMS <= 0.1 rad/s; 0.11-0.15 before the hold check lowered the inner gains).
+    # Seeds other than tune's own (tune holds with seed 6 on the identified model).
+    base = ['plant_sim:model.preset:=table1', 'plant_sim:noise.depth_std:=0.02',
+            'plant_sim:sim.clock_mode:=sim', 'plant_sim:noise.seed:=12',
+            'setpoint:initial_depth:=10.0', 'plant_sim:initial.depth:=10.0']
+    ov = [f'depth_controller:{k}:={v}' for k, v in p.items()]
+    series, _ = simulate(load_parameters([find_config('autopilot.yaml')], base + ov + [
+        'setpoint:step_depths:=[10.0, 11.0]', 'setpoint:step_times:=[0.0, 5.0]']),
+        duration=60.0)
+    assert 100.0 * (series['depth_true'].max() - 11.0) / 1.0 <= 2.0
+    series, _ = simulate(load_parameters([find_config('autopilot.yaml')], base + ov + [
+        'setpoint:step_depths:=[10.0]']), duration=100.0)
+    t, fin = series['t'], series['delta_s']
+    m = t >= t[-1] - 60.0
+    rate = np.diff(fin[m]) / np.diff(t[m])
+    assert np.sqrt(np.mean(rate ** 2)) <= 0.1
 
 
 def test_identify_refuses_a_run_that_is_not_data(tmp_path, capsys):
@@ -73,27 +91,20 @@ def test_identify_refuses_a_run_that_is_not_data(tmp_path, capsys):
     assert len(err) == 1 and 'not a simulate CSV' in err[0]
 
 
-def test_tune_holds_the_nonlinear_remus_where_the_linear_design_limit_cycles(tmp_path):
-    """The family identify wrote for the REMUS 100 at 1.5 m/s (test/data): the inner gains of
-    the linear design limit-cycle on the identified heave-pitch once the fin rate-saturates;
-    tune's nonlinear step check raises them until it holds, and the overlay then holds the
-    true nonlinear REMUS (10 m step, 2 cm noise): overshoot <= 2 %, hold p2p <= 3 cm."""
+def test_tune_holds_the_nonlinear_remus_at_1_5_m_s(tmp_path):
+    """The family identify wrote for the REMUS 100 at 1.5 m/s (test/data): tune's overlay
+    (its nonlinear step check met: the table says so) holds the true nonlinear REMUS (10 m
+    step, 2 cm noise): overshoot <= 2 %, hold p2p <= 3 cm. (The inner PID that maximized
+    ki alone limit-cycled there until the check raised its gains x 2; the integral zero
+    bounded below the crossover holds as designed.)"""
     from pathlib import Path
-
-    from auv_depth_control.autotune import load_family, step_check, tune_family
     fam_path = Path(__file__).parent / 'data' / 'remus_family_1.5.yaml'
-    fam, noise = load_family(str(fam_path))
-    res = tune_family(fam, noise=noise)
-    from auv_depth_control.autotune import overlay
-    from auv_depth_control.parameters.controller import CONTROLLER_PARAMS, NODE_PARAMS
-    designed, _ = overlay(res, {s.name for s in CONTROLLER_PARAMS})
-    base = {s.name: s.default for s in NODE_PARAMS}
-    assert not step_check(res.points[0].linear, {**base, **designed}, res.actuator,
-                          noise=0.0).met()
     out = tmp_path / 'overlay.yaml'
     tune_main([str(fam_path), '--out', str(out)])
-    p = yaml.safe_load(out.read_text())['depth_controller']['ros__parameters']
-    assert p['inner_pid.schedule.kp'][0] > designed['inner_pid.schedule.kp'][0]
+    text = out.read_text()
+    row = [r for r in text.splitlines() if r.startswith('#   | 1.5 | ') and r.count('|') > 11]
+    assert row and '| met |' in row[-1], text[:3000]
+    p = yaml.safe_load(text)['depth_controller']['ros__parameters']
     ov = ['plant_sim:noise.depth_std:=0.02', 'plant_sim:sim.clock_mode:=sim',
           'plant_sim:model.preset:=remus100', 'plant_sim:remus.speed:=1.5',
           'setpoint:initial_depth:=5.0', 'plant_sim:initial.depth:=5.0',
