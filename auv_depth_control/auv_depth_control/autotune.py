@@ -213,6 +213,12 @@ _WG = np.logspace(-2.5, 2.5, 700)
 # loop then shows as a step overshoot, and a loop that a rate-saturated fin (a lower effective
 # gain) pushes towards the PI's phase lag.
 ZERO_FRACTION = 0.25
+# The derivative time at most TD_CROSSOVER / crossover: the derivative acts on the measured
+# pitch rate, so near the crossover the pitch reference reaches the fin at about
+# 1 / (kd / kp x w_c) of the loop's gain; ranked by ki alone, the grid took kd / kp = 3.2 s at a
+# 2.2 rad/s crossover on the REMUS at 1.0 m/s, whose pitch then followed so slowly that a
+# 10 m step settled in 48 s (39.9 s at kd / kp 1.2 s).
+TD_CROSSOVER = 3.0
 
 
 def grid_inner(plant, act: Actuator, tg: Targets, dt=0.02, tf=0.05, k_range=(0.05, 20.0),
@@ -224,7 +230,8 @@ def grid_inner(plant, act: Actuator, tg: Targets, dt=0.02, tf=0.05, k_range=(0.0
     a shape at once (the phase of L does not depend on kp: the phase crossovers and the phase
     at each gain crossover are looked up, not searched). Feasible: PM >= tg.pm, |GM| >=
     tg.gm, DM >= tg.dm (every crossover), Ms <= tg.ms, kp + kd / tf <= hf_max, the integral
-    zero <= ZERO_FRACTION x the crossover. Ranked by ki (MIGO within that shape bound).
+    zero <= ZERO_FRACTION x the crossover, kd / kp <= TD_CROSSOVER / the crossover. Ranked
+    by ki (MIGO within those shape bounds).
     Returns [(ki, PidGains)] (stability is checked by the caller with design.inner_margins:
     the count of encirclements is not in this screen)."""
     w = _WG
@@ -263,7 +270,8 @@ def grid_inner(plant, act: Actuator, tg: Targets, dt=0.02, tf=0.05, k_range=(0.0
                 gm = np.abs(gdb).min(axis=1)
             ms = np.max(1.0 / np.abs(1.0 + kps[:, None] * l1[None, :]), axis=1)
             ok = (has & (pm >= tg.pm) & (gm >= tg.gm) & (dm >= tg.dm) & (ms <= tg.ms)
-                  & (kps * (1.0 + td / tf) <= hf_max) & (zi <= ZERO_FRACTION * wc))
+                  & (kps * (1.0 + td / tf) <= hf_max) & (zi <= ZERO_FRACTION * wc)
+                  & (td * wc <= TD_CROSSOVER))
             for kp in kps[ok]:
                 out.append((float(kp * zi), PidGains(kp=float(kp), ki=float(kp * zi),
                                                      kd=float(kp * td), derivative_filter=tf,

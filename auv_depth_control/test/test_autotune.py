@@ -16,6 +16,7 @@ from auv_depth_control.autotune import (
     LinearPoint,
     overlay,
     Targets,
+    TD_CROSSOVER,
     tune_family,
     W,
     ZERO_FRACTION,
@@ -41,7 +42,7 @@ def test_every_screened_candidate_the_design_takes_meets_the_margins(preset):
     """The screen's margins agree with design.inner_margins (6000-point grid, every
     crossover) on the candidates it ranks first: PM, GM and DM within 2 % of the targets'
     bounds (the screen's grid has 700 points), and each keeps its integral zero at most
-    ZERO_FRACTION of the crossover."""
+    ZERO_FRACTION of the crossover and its derivative time at most TD_CROSSOVER / crossover."""
     pt, _ = _point(preset)
     plant = pt.pitch_plant()
     cands = grid_inner(plant, ACT, TG, 0.02, 0.05, (0.01, 500.0), 1e9)
@@ -55,6 +56,7 @@ def test_every_screened_candidate_the_design_takes_meets_the_margins(preset):
         assert m.gain_margin_db >= 0.98 * TG.gm
         assert m.delay_margin_s >= 0.98 * TG.dm
         assert g.ki / g.kp <= ZERO_FRACTION * m.crossover * 1.02
+        assert g.kd / g.kp * m.crossover <= TD_CROSSOVER * 1.02
 
 
 def test_the_screen_refuses_a_gain_that_encircles_minus_one_on_a_stable_plant():
