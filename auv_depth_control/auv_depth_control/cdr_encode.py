@@ -163,8 +163,7 @@ def fast_publish(publisher):
     enc = encoder(publisher.msg_type)
     if enc is None:
         return publisher.publish
-    raw = publisher.publish
 
-    def publish(msg):
-        raw(enc(msg))
+    def publish(msg):   # publisher.publish looked up at each call (a wrapper set later counts)
+        publisher.publish(enc(msg))
     return publish

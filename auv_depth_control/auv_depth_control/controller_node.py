@@ -64,6 +64,7 @@ configure`` and ``... activate`` (a vehicle armed by its mission manager).
 """
 
 import math
+from operator import attrgetter
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -77,6 +78,7 @@ from sensor_msgs.msg import JointState
 from auv_depth_control.actuator_monitor import ActuatorSupervisor
 from auv_depth_control.autopilot import Autopilot, ERROR, OK, WARN
 from auv_depth_control.cdr import fast_callback
+from auv_depth_control.cdr_encode import fast_publish
 from auv_depth_control.exceptions import ConfigError, StartupError
 from auv_depth_control.lockstep import LockstepPairing
 from auv_depth_control.parameters.activity import inactive_parameters
@@ -214,6 +216,9 @@ class DepthControllerNode(LifecycleNode):
         self._cmd_msg, self._cs_msg = SternPlaneCommand(), ControllerState()
         self._cmd_msg.header.frame_id = self._cs_msg.header.frame_id = self.frame_id
         self._cs_every = p['controller_state_decimation']
+        self._cs_check = {}   # _state_msg: (reference, observer enabled) -> fields to check
+        # Per step, as CDR bytes packed by cdr_encode (no conversion of the message to C).
+        self._send_cmd, self._send_cs = fast_publish(self.cmd_pub), fast_publish(self.state_pub)
         ents = [self.cmd_pub, self.state_pub]
         # Before the state's: an executor that takes ready callbacks in creation order then
         # has the fin reading (published just before the state) when the state comes.
@@ -420,7 +425,7 @@ class DepthControllerNode(LifecycleNode):
         stamp = stamp_to_sec(msg.header.stamp)
         stamp_ns = stamp_to_ns(msg.header.stamp)
         if self.lockstep and stamp_ns == self._last_cmd_stamp and self._last_cmd is not None:
-            self.cmd_pub.publish(self._last_cmd)   # the plant re-sent: answer the same
+            self._send_cmd(self._last_cmd)   # the plant re-sent: answer the same
             return
         if self.lockstep and self.pairing.is_pending(stamp_ns):
             return   # re-sent while we wait for its setpoint
@@ -589,11 +594,11 @@ class DepthControllerNode(LifecycleNode):
         cmd = self._cmd_msg
         cmd.header.stamp = stamp
         cmd.delta_s = r.delta_s
-        self.cmd_pub.publish(cmd)
+        self._send_cmd(cmd)
         self._last_cmd_mono = time.monotonic()
         self._last_cmd_stamp, self._last_cmd = stamp_to_ns(stamp), cmd
         if (self.steps - 1) % self._cs_every == 0:   # the first step, then every N-th
-            self.state_pub.publish(self._state_msg(stamp, r))
+            self._send_cs(self._state_msg(stamp, r))
 
     def _state_msg(self, stamp, r):
         o, a = r.loop, self.autopilot
@@ -619,16 +624,24 @@ class DepthControllerNode(LifecycleNode):
         m.depth_estimate, m.depth_rate_estimate = o.depth_estimate, o.depth_rate_estimate
         m.heave_estimate, m.speed = o.heave_estimate, o.speed
         c = a.ctrl.config
-        off = set()   # NaN = this part of the controller is off (documented sentinel)
-        if not c.reference.enabled:
-            off |= {'reference_depth', 'reference_depth_rate', 'reference_depth_accel'}
-        if not c.observer.enabled:
-            off |= {'depth_estimate', 'depth_rate_estimate', 'heave_estimate'}
+        key = (c.reference.enabled, c.observer.enabled)
+        check = self._cs_check.get(key)
+        if check is None:   # once per configuration: the fields off, the double fields on
+            off = set()   # NaN = this part of the controller is off (documented sentinel)
+            if not c.reference.enabled:
+                off |= {'reference_depth', 'reference_depth_rate', 'reference_depth_accel'}
+            if not c.observer.enabled:
+                off |= {'depth_estimate', 'depth_rate_estimate', 'heave_estimate'}
+            on = tuple(n for n, kind in m.get_fields_and_field_types().items()
+                       if kind == 'double' and n not in off)
+            check = self._cs_check[key] = (tuple(off), on, attrgetter(*(f'_{n}' for n in on)))
+        off, on, values = check
         if not math.isfinite(m.speed):
             m.speed = c.feedforward_speed   # the U of the unscheduled loops
-        for name, kind in m.get_fields_and_field_types().items():
-            if kind == 'double' and name not in off and not math.isfinite(getattr(m, name)):
-                setattr(m, name, 0.0)   # no value yet (see the module docstring): never NaN
+        if not all(map(math.isfinite, values(m))):   # (the slots the setters filled)
+            for name in on:
+                if not math.isfinite(getattr(m, name)):
+                    setattr(m, name, 0.0)   # no value yet (see the module docstring): never NaN
         for name in off:
             setattr(m, name, math.nan)
         return m

@@ -12,6 +12,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_system_default
 from rosgraph_msgs.msg import Clock
 
+from auv_depth_control.cdr_encode import fast_publish
 from auv_depth_control.parameters.ros import ParameterSet
 from auv_depth_control.parameters.setpoint import NODE_PARAMS, setpoint_from_params
 from auv_depth_control.runtime import run_node, SETPOINT_QOS, stamp_to_sec
@@ -30,6 +31,7 @@ class SetpointNode(Node):
         self.generator = SetpointGenerator(self.params.built)
         self.t0 = p['time_origin'] if p['time_origin'] >= 0.0 else None
         self.pub = self.create_publisher(DepthSetpoint, 'depth_setpoint', SETPOINT_QOS)   # latched
+        self._send = fast_publish(self.pub)   # as CDR bytes (cdr_encode)
         self.clamped = 0
         self._msg = DepthSetpoint()   # one message, refilled: publish() serializes it at once
         self._clock_sub = None
@@ -69,7 +71,7 @@ class SetpointNode(Node):
         m.depth = depth
         m.has_depth_rate = bool(self.params.values['publish_depth_rate'])
         m.depth_rate = rate if m.has_depth_rate else 0.0
-        self.pub.publish(m)
+        self._send(m)
 
 
 def main(args=None):

@@ -54,6 +54,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from auv_depth_control.cdr import fast_callback
+from auv_depth_control.cdr_encode import fast_publish
 from auv_depth_control.lockstep import LockstepParticipants, ProgressRefused
 from auv_depth_control.parameters.ros import ParameterSet
 from auv_depth_control.runtime import (
@@ -110,12 +111,16 @@ class PlantSimNode(Node):
         self._last_command_wall = time.monotonic()
         self._timed_out = False
         self.state_pub = self.create_publisher(DepthPlaneState, 'state', CONTROL_QOS)
+        # The per-step publications go out as CDR bytes packed by cdr_encode (rclpy's
+        # conversion of each message to C was a third of a publication's CPU).
+        self._send_state = fast_publish(self.state_pub)
         # Fin feedback (sensor_msgs/JointState, ros2_control's joint states): the measured
         # stern-plane angle, published just before each state with the same stamp.
         encoder = encoder_from_params(p)
         self.encoder = FinEncoder(encoder) if encoder.enabled else None
         self.joint_pub = None if self.encoder is None else \
             self.create_publisher(JointState, 'joint_states', CONTROL_QOS)
+        self._send_joint = None if self.joint_pub is None else fast_publish(self.joint_pub)
         self._joint_msg = None if self.encoder is None else JointState(
             name=[self.encoder.config.joint_name], position=[0.0], velocity=[0.0])
         self._state_msg = DepthPlaneState()
@@ -140,6 +145,7 @@ class PlantSimNode(Node):
             # Reliable, keep last 100 (not the system default's 10): a recorder behind by up
             # to RECORDER_WINDOW steps still gets every tick.
             self.clock_pub = self.create_publisher(Clock, '/clock', CONTROL_QOS)
+            self._send_clock = fast_publish(self.clock_pub)
             self.end_pub = self.create_publisher(Header, 'lockstep_end', LOCKSTEP_END_QOS)
             self.participants = LockstepParticipants(
                 participant_names(self, p['sim.recorders']))
@@ -196,19 +202,19 @@ class PlantSimNode(Node):
             for hook in self.time_hooks:   # compose: the nodes' sim-time clocks, in process
                 hook(stamp)
             self._clock_msg.clock = stamp
-            self.clock_pub.publish(self._clock_msg)
+            self._send_clock(self._clock_msg)
         if self.encoder is not None:
             fin = self.encoder.read(self.plant.t, self.plant.delta_s)
             js = self._joint_msg   # one message, refilled in place
             js.header.stamp = stamp
             js.position[0], js.velocity[0] = fin.position, fin.velocity
-            self.joint_pub.publish(js)
+            self._send_joint(js)
         msg = self._state_msg   # one message, refilled: publish() serializes it at once
         msg.header.stamp = stamp
         msg.depth, msg.depth_rate = m.depth, m.depth_rate
         msg.pitch, msg.pitch_rate = m.pitch, m.pitch_rate
         msg.has_speed, msg.speed = True, float(m.speed)
-        self.state_pub.publish(msg)
+        self._send_state(msg)
         if self.sim_mode:
             for hook in self.after_state_hooks:   # compose: the setpoint, after the state
                 hook(stamp)                       # (the order /clock gave it)
