@@ -38,6 +38,7 @@ stalled it too long); 2 for a bad option or parameter.
 """
 
 import argparse
+import os
 import signal
 import sys
 import time
@@ -50,15 +51,14 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from auv_depth_control import cli
-from auv_depth_control.bag import recorder as recorder_mod
 from auv_depth_control.controller_node import DepthControllerNode
-from auv_depth_control.exceptions import ConfigError, StartupError
+from auv_depth_control.exceptions import BagError, ConfigError, StartupError
 from auv_depth_control.parameters.ros import check_params_files
 from auv_depth_control.runtime import make_executor, SharedSimTime, split_ros_args
 from auv_depth_control.setpoint_node import SetpointNode
 from auv_plant_sim.plant_sim_node import PlantSimNode
 
-__all__ = ['ComposedRecorder', 'Composition', 'main', 'NODE_NAMES']
+__all__ = ['ComposedRecorder', 'Composition', 'main', 'NODE_NAMES']   # noqa: F822 (lazy)
 
 # --nodes word -> node name (as `ros2 run` names it)
 NODE_NAMES = {'setpoint': 'setpoint', 'controller': 'depth_controller',
@@ -68,34 +68,66 @@ _CLASSES = {'setpoint': SetpointNode, 'controller': DepthControllerNode, 'plant'
 _ORDER = ('setpoint', 'controller', 'recorder', 'plant')
 
 
-class ComposedRecorder(recorder_mod.BagRecorder):
-    """The recorder with data-only subscription callbacks (``data_only=True``), which the
-    EventsExecutor of rclpy 7.1.6 can run; the bag time then must not need the MessageInfo."""
+def _recorder_mod():
+    """The recorder module, imported when a recorder is composed (rosbags and the bag code
+    are a tenth of a composed start-up's CPU: the nodes without a recorder do not pay it)."""
+    from auv_depth_control.bag import recorder
+    return recorder
 
-    def __init__(self, *args, data_only=True, **kwargs):
-        self._data_only = data_only
-        super().__init__(*args, **kwargs)
-        if data_only and self.stamp == 'receive' and not self._sim_time():
-            self.destroy_node()   # closes the bag
-            raise ValueError('composed on the EventsExecutor the recorder needs --use-sim-time '
-                             'or --stamp header (the receive time is only in the MessageInfo, '
-                             "which rclpy 7.1.6's EventsExecutor cannot pass; "
-                             'AUV_EXECUTOR=single can)')
 
-    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
-        if self._data_only and isinstance(callback, recorder_mod._Channel):
-            channel = callback
+def _composed_recorder_class():
+    global _ComposedRecorder
+    if _ComposedRecorder is not None:
+        return _ComposedRecorder
+    recorder_mod = _recorder_mod()
 
-            def callback(data):   # one parameter: no MessageInfo
-                channel.recorder._write(channel, data, None)
-        return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+    class ComposedRecorder(recorder_mod.BagRecorder):
+        """The recorder with data-only subscription callbacks (``data_only=True``), which the
+        EventsExecutor of rclpy 7.1.6 can run; the bag time then must not need the
+        MessageInfo. MCAP bags are written by the recorder's writer thread
+        (``writer_thread=True``, unless ``AUV_BAG_WRITER_THREAD=0``): the callbacks on the
+        executor's thread only queue the bytes."""
 
-    def matched(self):
-        """Whether every recorded topic's subscription matches all its publishers."""
-        for topic, ch in self.channels.items():
-            if ch.subscription.get_publisher_count() < self.count_publishers(topic):
-                return False
-        return True
+        def __init__(self, *args, data_only=True, writer_thread=None, **kwargs):
+            self._data_only = data_only
+            if writer_thread is None:   # AUV_BAG_WRITER_THREAD=0: written in the callbacks
+                writer_thread = os.environ.get('AUV_BAG_WRITER_THREAD', '1') != '0'
+            super().__init__(*args, writer_thread=writer_thread, **kwargs)
+            if data_only and self.stamp == 'receive' and not self._sim_time():
+                self.destroy_node()   # closes the bag
+                raise ValueError('composed on the EventsExecutor the recorder needs '
+                                 '--use-sim-time or --stamp header (the receive time is only '
+                                 "in the MessageInfo, which rclpy 7.1.6's EventsExecutor "
+                                 'cannot pass; AUV_EXECUTOR=single can)')
+
+        def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+            if self._data_only and isinstance(callback, recorder_mod._Channel):
+                channel = callback
+                write = channel.recorder._write
+
+                def callback(data):   # one parameter: no MessageInfo
+                    write(channel, data, None)
+            return super().create_subscription(msg_type, topic, callback, qos_profile,
+                                               **kwargs)
+
+        def matched(self):
+            """Whether every recorded topic's subscription matches all its publishers."""
+            for topic, ch in self.channels.items():
+                if ch.subscription.get_publisher_count() < self.count_publishers(topic):
+                    return False
+            return True
+
+    _ComposedRecorder = ComposedRecorder
+    return ComposedRecorder
+
+
+_ComposedRecorder = None
+
+
+def __getattr__(name):   # compose.ComposedRecorder, imported on first use
+    if name == 'ComposedRecorder':
+        return _composed_recorder_class()
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 
 class Composition:
@@ -150,13 +182,13 @@ class Composition:
         plant.done_future = self._done
 
     def _make_recorder(self, ros_args, record_args, data_only):
-        opts = recorder_mod._parser().parse_args(list(record_args))
+        opts = _recorder_mod()._parser().parse_args(list(record_args))
         output = opts.output or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
         overrides = ([Parameter('use_sim_time', Parameter.Type.BOOL, True)]
                      if opts.use_sim_time else [])
         # The recorder's own default: header stamps with --use-sim-time, receive time otherwise.
         stamp = opts.stamp or ('header' if opts.use_sim_time else 'receive')
-        return ComposedRecorder(output, topics=opts.topics, storage=opts.storage,
+        return _composed_recorder_class()(output, topics=opts.topics, storage=opts.storage,
                                 stamp=stamp, flush_period=opts.flush_period,
                                 discovery_period=opts.discovery_period,
                                 queue_depth=opts.queue_depth, parameter_overrides=overrides,
@@ -229,7 +261,10 @@ def main(args=None):
     opts = _parser().parse_args(own)
     if opts.record_args and 'recorder' not in opts.nodes:
         return cli.error('compose', '--record-args without the recorder in --nodes')
+    errors = (ValueError, OSError, BagError)
     if 'recorder' in opts.nodes:   # the recorder's options, checked before any node exists
+        recorder_mod = _recorder_mod()
+        errors += (recorder_mod.WriterError,)
         rp = recorder_mod._parser()
         rp.prog = 'compose --record-args'
         rp.parse_args(list(opts.record_args))
@@ -270,7 +305,7 @@ def main(args=None):
     except StartupError as e:
         print(f'[compose] bad parameter: {e}', file=sys.stderr)
         return 2
-    except (ValueError, OSError, recorder_mod.WriterError, recorder_mod.BagError) as e:
+    except errors as e:
         print(f'compose: {e}', file=sys.stderr)
         return 2
     finally:

@@ -21,7 +21,12 @@ machine; the format is the one rosbags writes for it.
 
 QoS: reliable (best effort only when every publisher offers best effort), transient-local
 when every publisher is, keep-last ``--queue-depth`` (1000) so that bursts wait in the reader
-queue instead of being dropped; messages are written in the subscription callback. A topic
+queue instead of being dropped; messages are written in the subscription callback, or, with
+``BagRecorder(writer_thread=True)`` (MCAP; what ``compose`` uses), queued there as the bytes
+and their bag time and written by a writer thread every ``WRITER_PERIOD`` (10 ms), so that
+the executor's thread never waits on the storage (chunk writes, compression, disk). Flushes
+and ``close`` write what is queued first; a write error in the thread stops the recording as
+in the callback (``error``, and ``lockstep: incomplete`` with the reason). A topic
 seen before it had publishers is subscribed reliable/volatile at once (so that a publisher's
 first message is not missed) and subscribed again if its publishers turn out to offer best
 effort only.
@@ -78,10 +83,12 @@ the last 100-190 ms of messages before the kill (a share of one flush period), o
 a machine loaded well beyond its two cores (the flush timer ran late).
 """
 
+from collections import deque
 import datetime
 import signal
 import sqlite3
 import sys
+import threading
 import time
 
 import rclpy
@@ -122,6 +129,7 @@ _WRITE_ERRORS = (OSError, sqlite3.Error, WriterError)
 
 
 LOCKSTEP_CORE = ('state', '/clock', 'depth_setpoint', 'delta_s_cmd')   # one per instant
+WRITER_PERIOD = 0.01   # s between the writer thread's batches (writer_thread=True)
 
 
 class _LockstepTrack:
@@ -181,7 +189,7 @@ class _Channel:
 class BagRecorder(Node):
     def __init__(self, output, topics=DEFAULT_TOPICS, storage='mcap', stamp='receive',
                  flush_period=0.5, discovery_period=0.2, queue_depth=1000,
-                 node_name='recorder', compression='none', **kwargs):
+                 node_name='recorder', compression='none', writer_thread=False, **kwargs):
         super().__init__(node_name, **kwargs)
         if compression not in COMPRESSIONS:
             raise ValueError(f'compression must be one of {COMPRESSIONS}, not {compression!r}')
@@ -218,6 +226,16 @@ class BagRecorder(Node):
         if compression == 'zstd':   # each MCAP chunk zstd-compressed (rosbags: STORAGE mode)
             self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
+        # The writer thread (MCAP; see the module docstring): the subscription callbacks
+        # queue (write, time, bytes) and the thread writes them every WRITER_PERIOD s.
+        # Every access to the storage holds _storage_lock.
+        self._storage_lock = threading.Lock()
+        self._queue = self._thread = None
+        if writer_thread and storage == 'mcap':
+            self._queue, self._wake, self._stopping = deque(), threading.Event(), False
+            self._thread = threading.Thread(target=self._writer_loop, name='bag writer',
+                                            daemon=True)
+            self._thread.start()
         self._sim = self._sim_time()   # use_sim_time is set at start, never at run time
         self.progress_pub = self.create_publisher(Header, 'recorder_progress', CONTROL_QOS)
         self._progress_msg = Header(frame_id=self.get_fully_qualified_name())
@@ -306,7 +324,7 @@ class BagRecorder(Node):
         tracks = self._lock
         if self._end is None and not self._sim_run():
             return None
-        why = []
+        why = [self.error] if self.error is not None else []   # queued, not written
         if self._end is None:
             why.append('no end of run reported by the plant (stopped early, or the recording '
                        'stopped before the end)')
@@ -354,9 +372,10 @@ class BagRecorder(Node):
                        if str(e.topic_type_hash).startswith('RIHS01_')), None)
         if digest is None:
             digest = type_hash(type_name, msgdef)
-        conn = describe_connection(self.writer, self.writer.add_connection(
-            topic, type_name, msgdef=msgdef, rihs01=digest,
-            offered_qos_profiles=[qos_to_rosbags(p.qos_profile) for p in pubs]))
+        with self._storage_lock:
+            conn = describe_connection(self.writer, self.writer.add_connection(
+                topic, type_name, msgdef=msgdef, rihs01=digest,
+                offered_qos_profiles=[qos_to_rosbags(p.qos_profile) for p in pubs]))
         ch = _Channel(self, topic, type_name, conn,
                       self.stamp == 'header' and has_leading_stamp(msgdef))
         ch.track = self._lock.get(topic) if has_leading_stamp(msgdef) else None
@@ -379,8 +398,10 @@ class BagRecorder(Node):
         ch.adapt_qos = False
         if self.writer is not None and self.error is None:   # the offers, now known
             try:
-                ch.connection = describe_connection(
-                    self.writer, ch.connection, [qos_to_rosbags(p.qos_profile) for p in pubs])
+                with self._storage_lock:
+                    ch.connection = describe_connection(
+                        self.writer, ch.connection,
+                        [qos_to_rosbags(p.qos_profile) for p in pubs])
             except _WRITE_ERRORS as e:
                 self._fail(e)
         qos = self._qos_for(pubs)
@@ -407,11 +428,14 @@ class BagRecorder(Node):
             t = self.get_clock().now().nanoseconds
         else:
             t = info['received_timestamp']
-        try:
-            ch.write(t, data)
-        except _WRITE_ERRORS as e:
-            self._fail(e)
-            return
+        if self._queue is not None:
+            self._queue.append((ch.write, t, data))   # the writer thread writes it
+        else:
+            try:
+                ch.write(t, data)
+            except _WRITE_ERRORS as e:
+                self._fail(e)
+                return
         ch.count += 1
         if ch.track is not None and stamp is not None:
             ch.track.add(stamp)
@@ -419,6 +443,37 @@ class BagRecorder(Node):
             if held != self._last_state_ns and held >= 0:
                 self._last_state_ns = held
                 self._progress()
+
+    def _write_queued(self):
+        """Write what the callbacks queued, in their order (holding the storage lock)."""
+        q = self._queue
+        with self._storage_lock:
+            if self.error is not None or self.writer is None:
+                q.clear()
+                return
+            try:
+                while q:
+                    write, t, data = q.popleft()
+                    write(t, data)
+            except _WRITE_ERRORS as e:
+                q.clear()
+                self._fail(e)
+
+    def _writer_loop(self):
+        while True:
+            stopping = self._stopping   # read first: what was queued before it is written
+            self._write_queued()
+            if stopping or self.error is not None:
+                return
+            self._wake.wait(WRITER_PERIOD)
+            self._wake.clear()
+
+    def _stop_writer(self):
+        if self._thread is not None:
+            self._stopping = True
+            self._wake.set()
+            self._thread.join()
+            self._thread = None
 
     def _fail(self, e):
         reason = ' '.join(str(e).split()) or type(e).__name__
@@ -437,9 +492,12 @@ class BagRecorder(Node):
 
     def flush(self):
         """Make everything received so far survive a kill -9."""
+        if self._queue is not None:
+            self._write_queued()   # what the writer thread has not taken yet, then the flush
         if self.writer is not None and self.error is None:
             try:
-                flush_writer(self.writer)
+                with self._storage_lock:
+                    flush_writer(self.writer)
             except _WRITE_ERRORS as e:
                 self._fail(e)
                 return
@@ -448,6 +506,7 @@ class BagRecorder(Node):
     def close(self):
         """Close the bag (metadata.yaml, MCAP summary); idempotent. After a write error
         it closes as far as the storage allows (a sqlite3 bag then opens from its .db3)."""
+        self._stop_writer()   # everything queued is written first
         writer, self.writer = self.writer, None
         if writer is None:
             return
