@@ -119,6 +119,7 @@ from auv_depth_control.bag.storage import (
     raw_writer,
     STORAGES,
 )
+from auv_depth_control.cdr_encode import fast_publish
 from auv_depth_control.exceptions import BagError
 from auv_depth_control.runtime import CONTROL_QOS, LOCKSTEP_END_QOS, split_ros_args
 
@@ -238,6 +239,7 @@ class BagRecorder(Node):
             self._thread.start()
         self._sim = self._sim_time()   # use_sim_time is set at start, never at run time
         self.progress_pub = self.create_publisher(Header, 'recorder_progress', CONTROL_QOS)
+        self._send_progress = fast_publish(self.progress_pub)   # once per step: CDR bytes
         self._progress_msg = Header(frame_id=self.get_fully_qualified_name())
         self.create_subscription(Header, 'lockstep_end', self._on_end, LOCKSTEP_END_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -313,7 +315,7 @@ class BagRecorder(Node):
             m.stamp.sec, m.stamp.nanosec = divmod(self._last_state_ns, 1_000_000_000)
         else:
             m.stamp.sec, m.stamp.nanosec = -1, 0
-        self.progress_pub.publish(m)
+        self._send_progress(m)
 
     def _on_end(self, msg):
         self._end = (msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec, msg.frame_id)
