@@ -31,6 +31,12 @@ for m in "${CORE_MODULES[@]}"; do mypy_args+=(-m "$m"); done
 mypy --config-file setup.cfg "${mypy_args[@]}" > /dev/null \
   || { mypy --config-file setup.cfg "${mypy_args[@]}"; exit 1; }
 
+# One BLAS/OpenMP thread per process: the workers and the nodes they start already fill the
+# CPUs, and OpenBLAS's extra threads spin while they wait (measured: a least-squares fit test
+# took 10.5 s CPU with its default 2 threads, 4.1 s with one, for the same result).
+export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1} OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} \
+  MKL_NUM_THREADS=${MKL_NUM_THREADS:-1}
+
 workers=${AUV_TEST_WORKERS:-$(nproc)}
 xdist=()
 if [ "$workers" -gt 0 ]; then xdist=(-n "$workers" --dist worksteal); fi

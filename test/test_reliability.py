@@ -27,7 +27,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, REPO, wait_for
+from ros_helpers import (
+    AUTOPILOT_YAML,
+    LOCKSTEP_YAML,
+    params_args,
+    REPO,
+    wait_for,
+    wait_while_progressing,
+)
 from rosgraph_msgs.msg import Clock
 
 from auv_depth_control.controller_node import DepthControllerNode
@@ -36,7 +43,9 @@ from auv_depth_control.setpoint_node import SetpointNode
 from auv_interfaces.msg import DepthPlaneState, DepthSetpoint, SternPlaneCommand
 from auv_plant_sim.plant_sim_node import PlantSimNode
 
-pytestmark = pytest.mark.timing
+# The tests that bound a wall-clock latency are marked `timing` one by one (scripts/test.sh
+# runs them alone); the rest (pure checks, the restarted lockstep run, whose waits are on
+# conditions only) run on the workers with the other tests.
 
 FLOOD_RATE = 10000.0   # Hz
 FLOOD_TIME = 3.0       # s
@@ -178,6 +187,7 @@ def test_throttle_passes_one_call_per_period():
     assert th.suppressed == 1
 
 
+@pytest.mark.timing
 @pytest.mark.parametrize('max_future', [0.5, 0.0])
 def test_one_future_stamp_never_locks_the_sensor_out(ros_context, executor, max_future):
     """A sample stamped an hour ahead: the next good sample is accepted within 0.1 s (before
@@ -220,7 +230,10 @@ def test_restarted_simulation_is_followed(ros_context, executor):
     plant = PlantSimNode(context=ros_context, cli_args=args)
     for n in (sp, ctrl, plant):
         executor.add_node(n)
-    assert wait_for(lambda: plant.done, 60.0, executor), 'first run did not finish'
+    # No bound on the runs' wall time (a loaded machine makes them slow, not wrong): 30 s
+    # without a simulated step fails.
+    assert wait_while_progressing(lambda: plant.done, lambda: plant.plant.t, 30.0, executor), \
+        'first run stalled'
     executor.remove_node(plant)
     plant.destroy_node()
     plant = PlantSimNode(context=ros_context, cli_args=args)
@@ -229,13 +242,15 @@ def test_restarted_simulation_is_followed(ros_context, executor):
     assert wait_for(lambda: plant.commands_received > 0, 10.0, executor), \
         'the controller never answered the restarted plant'
     first = time.monotonic() - t0
-    assert wait_for(lambda: plant.done, 60.0, executor), 'second run did not finish'
+    assert wait_while_progressing(lambda: plant.done, lambda: plant.plant.t, 30.0, executor), \
+        'second run stalled'
     print(f'restarted plant: first command after {first:.2f} s (discovery included), '
           f'time jumps seen {ctrl.autopilot.time_jumps}')
     assert ctrl.autopilot.time_jumps == 1
     assert plant.commands_received >= 150
 
 
+@pytest.mark.timing
 def test_use_sim_time_at_run_time_is_refused(ros_context, executor):
     """Switching the clock of a running controller would stop its timer: refused."""
     probe = Probe(ros_context)
@@ -249,6 +264,7 @@ def test_use_sim_time_at_run_time_is_refused(ros_context, executor):
     assert wait_for(lambda: len(probe.cmd_times) > n0 + 10, 2.0, executor), 'loop stopped'
 
 
+@pytest.mark.timing
 def test_a_stopped_loop_is_an_error_in_diagnostics(ros_context, executor):
     """Simulation time that stops (no more /clock) while the state keeps coming: the timer
     loop stops; /diagnostics says ERROR 'no command sent' within the watchdog timeout plus
@@ -293,6 +309,7 @@ def _level(probe):
     return probe.diag[-1].status[0].level if probe.diag else None
 
 
+@pytest.mark.timing
 def test_two_sources_on_state_are_an_error_and_refused(ros_context, executor):
     """A second publisher with other data on ``state``: within 0.5 s /diagnostics says ERROR
     'publishers on state' and no sample of either is used (before the fix: the depth jumped
@@ -418,6 +435,7 @@ def test_incompatible_qos_is_logged_with_topic_and_policy(ros_context, executor)
     assert "'/state'" in line and 'RELIABILITY' in line and '<rclpy' not in line
 
 
+@pytest.mark.timing
 def test_one_setpoint_holds_until_replaced(ros_context, executor):
     """One setpoint message (``ros2 topic pub --once``) and a live sensor: control goes on
     with it for 2 s, no failsafe (before the fix: the failsafe after 0.5 s)."""
