@@ -244,8 +244,11 @@ def test_ros2_lifecycle_cli(ros_context, executor, domain_id, tmp_path):
                                   ('deactivate', 'inactive'), ('cleanup', 'unconfigured')):
             rc, out = ros2(['lifecycle', 'set', '/depth_controller', transition], env)
             assert rc == 0 and 'Transitioning successful' in out, (transition, out)
-            rc, out = ros2(['lifecycle', 'get', '/depth_controller'], env)
-            assert out.split()[0] == state, (transition, out)
+            if transition in ('configure', 'activate'):
+                # `get` reads both states the CLI has not shown yet (each call is a process of
+                # about 3 s); every state is checked from the node's diagnostics below.
+                rc, out = ros2(['lifecycle', 'get', '/depth_controller'], env)
+                assert out.split()[0] == state, (transition, out)
             assert wait_for(lambda s=state: diag_state() == s, 10.0, executor), \
                 (state, diag_state())
         rc, out = ros2(['lifecycle', 'set', '/depth_controller', 'activate'], env)

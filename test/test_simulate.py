@@ -26,7 +26,11 @@ from auv_interfaces.msg import ControllerState, DepthPlaneState, DepthSetpoint, 
 from auv_plant_sim.plant_sim_node import PlantSimNode
 from auv_plant_sim.studies import simulate as sim
 
-DURATION = 30.0
+# 20 s: the step's transient, the REMUS speed step at 15 s and every stern-plane saturation
+# are inside it; the non-trivial-run checks keep their margins at 20 s (simulate, every case:
+# ptp(delta_s) >= 0.38 rad for > 0.05, max true depth >= 7.5 m for > 5 m, noise std 0.020 m
+# for > 0.01 m). 30 s cost a third more for the same checks.
+DURATION = 20.0
 PAPER_YAML = f'{CONFIG}/paper.yaml'
 
 # The realistic stern plane and 2 cm depth noise (issue 9), pitch sensor noise too.
