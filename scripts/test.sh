@@ -31,6 +31,12 @@ for m in "${CORE_MODULES[@]}"; do mypy_args+=(-m "$m"); done
 mypy --config-file setup.cfg "${mypy_args[@]}" > /dev/null \
   || { mypy --config-file setup.cfg "${mypy_args[@]}"; exit 1; }
 
+# Byte-code caches on (a shell may carry PYTHONDONTWRITEBYTECODE=1): otherwise every worker
+# and every node process compiles the project's modules again, and pytest rewrites every test
+# module's asserts again (collection: 6.3 s CPU without the cache, 2.7 s with it, per worker
+# and round). The __pycache__ folders are git-ignored.
+unset PYTHONDONTWRITEBYTECODE
+
 # One BLAS/OpenMP thread per process: the workers and the nodes they start already fill the
 # CPUs, and OpenBLAS's extra threads spin while they wait (measured: a least-squares fit test
 # took 10.5 s CPU with its default 2 threads, 4.1 s with one, for the same result).

@@ -10,6 +10,7 @@ stamp of -1 s at 10 Hz, neither slows nor stalls the run; a report under the pro
 from another node does not start the plant before the probe exists.
 """
 
+import threading
 import time
 
 import pytest
@@ -42,18 +43,39 @@ def _nodes(ctx, participants, limit, subscribers):
             PlantSimNode(context=ctx, cli_args=args)]
 
 
-def _spin_until(cond, timeout, executors, paused=lambda: False):
-    """Spin the executors in turn until ``cond()``; the last one is skipped while
-    ``paused()`` (the stalled participant)."""
-    deadline = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > deadline:
-            return False
-        for i, ex in enumerate(executors):
-            if i == len(executors) - 1 and paused():
-                continue
-            ex.spin_once(timeout_sec=0.005)
-    return True
+def _spin_until(cond, timeout, executors, paused=lambda: False, progress=None):
+    """Spin the executors until ``cond()``; the last one is skipped while ``paused()`` (the
+    stalled participant). With two executors the last one spins in a thread of its own, so
+    that neither waits out the other's idle timeout at each callback (spun in turn they did:
+    5 ms per callback, most of the run's wall time). Fails after ``timeout`` s, or with
+    ``progress`` (e.g. the plant's simulated time) after ``timeout`` s without progress: a
+    loaded machine makes the run slow, not wrong."""
+    *first, last = executors
+    stop = threading.Event()
+
+    def spin_last():
+        while not stop.is_set():
+            if paused():
+                stop.wait(0.005)   # the stall: nothing of this participant runs
+            else:
+                last.spin_once(timeout_sec=0.005)
+    thread = threading.Thread(target=spin_last, daemon=True) if first else None
+    if thread is not None:
+        thread.start()
+    mark, since = (progress() if progress else None), time.monotonic()
+    try:
+        while not cond():
+            if progress is not None and progress() != mark:
+                mark, since = progress(), time.monotonic()
+            if time.monotonic() - since > timeout:
+                return False
+            for ex in first or [last]:
+                ex.spin_once(timeout_sec=0.005)
+        return True
+    finally:
+        stop.set()
+        if thread is not None:
+            thread.join()
 
 
 def _stamps(bag):
@@ -88,7 +110,9 @@ def test_a_stalled_recorder_holds_the_plant_then_stops_the_run(ros_context, tmp_
         return bool(stall_at) and time.monotonic() - stall_at[0] < stall
 
     try:
-        assert _spin_until(lambda: plant.done, 120.0, [main, rec_ex], paused), \
+        # 30 s without a simulated step fails (the stall is at most 3 s, the limit 8 s).
+        assert _spin_until(lambda: plant.done, 30.0, [main, rec_ex], paused,
+                           progress=lambda: plant.plant.t), \
             f'run did not end: t = {plant.plant.t}'
         # The recorder runs again: it takes what waited for it and the plant's end report.
         _spin_until(lambda: rec._end is not None, 5.0, [rec_ex])
