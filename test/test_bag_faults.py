@@ -197,6 +197,9 @@ def test_disk_full_one_line_exit_1_at_once_and_a_bag_that_opens(tmp_path, ros_co
         assert r.message_count > 0
 
 
+# A wall-clock bound (SIGINT -> exit within 0.5 s): with the other timing tests, alone (0.62 s
+# seen on the workers beside a loaded machine).
+@pytest.mark.timing
 def test_sigint_stops_the_recorder_at_once(tmp_path, ros_context):
     ns = '/sigint'
     proc = subprocess.Popen([_exe('recorder'), '-o', str(tmp_path / 'bag'), '-t', 'probe',

@@ -24,7 +24,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, params_args, wait_for
+from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, next_domain_id, params_args, wait_for
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.typesys import get_typestore, Stores
 
@@ -42,7 +42,6 @@ STEPS = int(DURATION * 50) + 1         # states at 0, 0.02, ..., 20.0 s
 TOPICS = ('/state', '/depth_setpoint', '/delta_s_cmd', '/controller_state', '/diagnostics',
           '/clock')
 # A domain of this module's own (the shared fixtures hand out 100..199 per test).
-DOMAIN_ID = 200 + os.getpid() % 30
 
 
 def _exe(name):
@@ -50,7 +49,10 @@ def _exe(name):
                         name)
 
 
-def _count_publications(node, counts):
+def _count_publications(node, counts, stamps):
+    """Counts every publication by topic, and the distinct header stamps of ``state`` (a
+    loaded machine makes the plant re-send a state whose command is late: the same sample
+    again, recorded twice, answered once)."""
     for pub in node.publishers:
         topic = pub.topic_name
         if topic not in TOPICS:
@@ -59,6 +61,8 @@ def _count_publications(node, counts):
 
         def publish(msg, _orig=pub.publish, _topic=topic):
             counts[_topic] += 1
+            if _topic == '/state':
+                stamps.add((msg.header.stamp.sec, msg.header.stamp.nanosec))
             _orig(msg)
         pub.publish = publish
 
@@ -68,7 +72,8 @@ def run(tmp_path_factory):
     """One recorded 20 s lockstep run: bags, published and recorded counts, controller steps."""
     out = tmp_path_factory.mktemp('lockstep')
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN_ID)
+    # A domain of this test process's block (ros_helpers): never another worker's or run's.
+    rclpy.init(context=ctx, domain_id=next_domain_id())
     ex = SingleThreadedExecutor(context=ctx)
     nodes = []
     try:
@@ -88,22 +93,22 @@ def run(tmp_path_factory):
         # plant exists: the recorders are subscribed before the plant's first state.
         assert wait_for(lambda: wall.subscribed == sim.subscribed == set(TOPICS), 10.0, ex), \
             (wall.subscribed, sim.subscribed)
-        published = {}
+        published, states = {}, set()
         for n in (sp, ct):
-            _count_publications(n, published)
+            _count_publications(n, published, states)
         t0 = time.monotonic()
         pl = PlantSimNode(context=ctx, cli_args=args)
         nodes.append(pl)
-        _count_publications(pl, published)
+        _count_publications(pl, published, states)
         ex.add_node(pl)
         # Done = the plant published its last state, and the controller answered it.
-        assert wait_for(lambda: pl.done and published['/delta_s_cmd'] == published['/state'],
+        assert wait_for(lambda: pl.done and published['/delta_s_cmd'] == len(states),
                         60.0, ex), f'plant at t = {pl.plant.t}, published {published}'
         sim_wall = time.monotonic() - t0
         # Let the recorders take what is still queued (diagnostics keep coming: compare live).
         assert wait_for(lambda: wall.counts == sim.counts == published, 10.0, ex), \
             (published, wall.counts, sim.counts)
-        result = dict(published=dict(published), wall_counts=wall.counts,
+        result = dict(published=dict(published), states=len(states), wall_counts=wall.counts,
                       sim_counts=sim.counts, steps=ct.steps, wall=sim_wall,
                       bags={'sqlite3': out / 'wall_sqlite3', 'mcap': out / 'sim_mcap'})
         wall.close()
@@ -141,7 +146,7 @@ def _replay_check(bag, *extra, capsys=None):
 # -- recorded run ----------------------------------------------------------------------------
 def test_every_published_message_is_recorded(run):
     """Both recorders hold exactly what the nodes published, topic by topic, at full speed."""
-    assert run['published']['/state'] == STEPS
+    assert run['states'] == STEPS   # every instant once (a re-sent state is published twice)
     assert run['published']['/delta_s_cmd'] == run['steps'] == STEPS
     for storage, bag in run['bags'].items():
         with Reader(bag) as r:
