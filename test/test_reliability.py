@@ -338,11 +338,15 @@ def test_two_sources_on_state_are_an_error_and_refused(ros_context, executor):
     print(f'two sources reported after {time.monotonic() - t0:.2f} s: '
           f'{probe.diag[-1].status[0].message}')
     held, n0 = ap.state, ap.rejected_state
+    # For 1 s and until 40 more samples are refused, none is used: the count is waited for,
+    # not expected within the second (a starved test process publishes fewer samples a
+    # second: slow, not wrong).
     t1 = time.monotonic()
-    while time.monotonic() - t1 < 1.0:
+    while (ap.rejected_state <= n0 + 40 or time.monotonic() - t1 < 1.0) \
+            and time.monotonic() - t1 < 30.0:
         executor.spin_once(timeout_sec=0.01)
         assert ap.state is held, 'a sample was used while two sources publish'
-    assert ap.rejected_state > n0 + 40
+    assert ap.rejected_state > n0 + 40, (ap.rejected_state, n0)
     executor.remove_node(rogue)
     rogue.destroy_node()
     # The probe's state carries no speed: the controlling level is WARN, saying so (exactly
