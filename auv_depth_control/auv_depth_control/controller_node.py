@@ -206,6 +206,7 @@ class DepthControllerNode(LifecycleNode):
         self._armed_mono = None   # steady time of the activation
         self._was_waiting = False   # the last step was the armed wait for the first inputs
         self._state_warn, self._sp_warn = Throttle(2.0), Throttle(2.0)
+        self._several_warn = Throttle(2.0)
         log = self.get_logger()
         self.cmd_pub = self.create_publisher(
             SternPlaneCommand, 'delta_s_cmd', CONTROL_QOS,
@@ -230,9 +231,14 @@ class DepthControllerNode(LifecycleNode):
         # Live publishers of the inputs, from the message info of these subscriptions.
         self.source_probe = SourceProbe(('state', 'depth_setpoint'), self._sources_changed)
         name = self.resolve_topic_name('state')
+        # Only the in-use writer's samples are decoded (sources.SourceTracker: the writer live
+        # for longest); another's are dropped from the message info and counted.
+        self.rogue_state = 0
+        self._rogue_warn = Throttle(2.0)
         cb, raw = fast_callback(DepthPlaneState, self._on_state)
         ents.append(self.create_subscription(
-            DepthPlaneState, 'state', self.source_probe.callback('state', cb), CONTROL_QOS,
+            DepthPlaneState, 'state', self.source_probe.callback(
+                'state', cb, exclusive=True, refused=self._rogue_sample), CONTROL_QOS,
             raw=raw, event_callbacks=(
                 SubscriptionEventCallbacks(incompatible_qos=lambda e: log.error(
                     incompatible_qos_message(name, e, 'pub'))))))
@@ -394,12 +400,25 @@ class DepthControllerNode(LifecycleNode):
         for topic in self.sources:   # reported only: a dead endpoint stays ~20 s in the graph
             self.sources[topic] = self.count_publishers(topic)
 
+    def _rogue_sample(self):
+        """A state sample of a writer other than the one in use: dropped undecoded."""
+        self.rogue_state += 1
+        self._poll()   # a flood must not starve the timers' tasks either
+
     def _sources_changed(self, topic, n):
-        """From the source probe's thread: the count of live publishers on ``topic``."""
+        """The count of live publishers on ``topic`` changed (logged at most every 2 s while
+        a flood makes it flicker; the first change always)."""
         probe = self.source_probe
         if n > 1:
-            self.get_logger().error(f'{n} live publishers on {topic}: refusing every sample '
-                                    'until one is left')
+            if not self._several_warn.ready():
+                return
+            if topic == 'state':
+                self.get_logger().error(
+                    f'{n} live publishers on state: using the one live for longest, refusing '
+                    f'the others\' samples ({self.rogue_state} so far)')
+            else:
+                self.get_logger().error(f'{n} live publishers on {topic}: refusing every '
+                                        'sample until one is left')
         elif n == 1 and probe is not None and probe.trackers[topic].writers_seen > 1:
             self.get_logger().info(f'one live publisher on {topic}')
 
@@ -413,7 +432,12 @@ class DepthControllerNode(LifecycleNode):
 
     def _several(self, topic):
         n = self.live_sources(topic)
-        return f'{n} live publishers on {topic} (one source expected)' if n > 1 else ''
+        if n < 2:
+            return ''
+        if topic == 'state':
+            return (f'{n} live publishers on state (one source expected): using the one live '
+                    f'for longest, {self.rogue_state} samples of the others refused')
+        return f'{n} live publishers on {topic} (one source expected)'
 
 
     def _poll(self):
@@ -431,11 +455,6 @@ class DepthControllerNode(LifecycleNode):
             return   # re-sent while we wait for its setpoint
         clock = self.get_clock().now().nanoseconds * 1e-9
         age = None if self.lockstep else clock - stamp
-        if (reason := self._several('state')):
-            self.autopilot.rejected_state += 1
-            if self._state_warn.ready():
-                self.get_logger().warn(f'state rejected: {reason}')
-            return
         jumps = self.autopilot.time_jumps
         reason = self.autopilot.on_state(stamp, msg.depth, msg.depth_rate, msg.pitch,
                                          msg.pitch_rate, time.monotonic(), age,
@@ -617,7 +636,7 @@ class DepthControllerNode(LifecycleNode):
         m.delta_s_rate_limited = o.delta_s_rate_limited
         m.failsafe_active = bool(r.failsafe)
         m.failsafe_reason = r.failsafe
-        m.rejected_state_samples = a.rejected_state
+        m.rejected_state_samples = a.rejected_state + self.rogue_state   # others' included
         m.rejected_setpoints = a.rejected_setpoint
         m.reference_depth, m.reference_depth_rate = o.reference_depth, o.reference_rate
         m.reference_depth_accel = o.reference_accel
@@ -666,7 +685,7 @@ class DepthControllerNode(LifecycleNode):
         silent = None if self._last_cmd_mono is None else time.monotonic() - self._last_cmd_mono
         several = '; '.join(filter(None, (self._several(t) for t in self.sources)))
         waiting = self.armed and self._waiting()
-        if several:
+        if several and 'depth_setpoint' in several:
             st.level, st.message = DiagnosticStatus.ERROR, f'{several}: inputs refused'
         elif r is None and self.armed and waiting:
             st.level, st.message = DiagnosticStatus.WARN, waiting
@@ -699,16 +718,21 @@ class DepthControllerNode(LifecycleNode):
                 fallback = (f'no speed in the state: scheduling on the fallback '
                             f'feedforward.speed {a.ctrl.config.feedforward_speed} m/s')
                 st.message = fallback if st.message == 'ok' else f'{st.message}; {fallback}'
+        if several and 'depth_setpoint' not in several:
+            # state: the loop goes on with the writer in use; its own status follows
+            st.level, st.message = DiagnosticStatus.ERROR, f'{several}; loop: {st.message}'
         st.values = [KeyValue(key=k, value=str(v)) for k, v in (
             ('lifecycle_state', self.lifecycle_state),
             ('mode', a.ctrl.mode), ('steps', self.steps),
-            ('rejected_state_samples', a.rejected_state),
+            ('rejected_state_samples', a.rejected_state + self.rogue_state),
             ('rejected_setpoints', a.rejected_setpoint),
             ('clamped_setpoints', a.clamped_setpoint), ('stale_events', a.stale_events),
             ('time_jumps', a.time_jumps),
             ('speed', 'none (fallback)' if self._no_speed() else
              (a.state.speed if a.state is not None else 'n/a')),
             ('graph_publishers', ', '.join(f'{t} {n}' for t, n in self.sources.items())),
+            ('live_publishers', ', '.join(f'{t} {self.live_sources(t)}' for t in self.sources)),
+            ('refused_other_writer_states', self.rogue_state),
             ('delta_s', r.delta_s if r else 'n/a'))]
         self._publish_status(st, self._actuator_status())
 

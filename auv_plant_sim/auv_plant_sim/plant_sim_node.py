@@ -132,12 +132,16 @@ class PlantSimNode(Node):
         # Two controllers at once (told apart by what they send: auv_depth_control.sources)
         # are an error: logged at once, counted in ``command_sources``; a silent one stops
         # counting after the window (checked every 0.1 s).
+        # Only the controller live for longest is followed: another's commands are dropped
+        # undecoded and counted (``other_controller_commands``).
         self.command_sources = 0
+        self.other_controller_commands = 0
+        self._sources_warn = Throttle(2.0)
         self.source_probe = SourceProbe(('delta_s_cmd',), self._command_sources)
         cb, raw = fast_callback(SternPlaneCommand, self._on_command)   # raw, cdr.py decodes
-        self.create_subscription(SternPlaneCommand, 'delta_s_cmd',
-                                 self.source_probe.callback('delta_s_cmd', cb), CONTROL_QOS,
-                                 raw=raw)
+        self.create_subscription(SternPlaneCommand, 'delta_s_cmd', self.source_probe.callback(
+            'delta_s_cmd', cb, exclusive=True, refused=self._other_controller), CONTROL_QOS,
+            raw=raw)
         self.create_timer(0.1, self.source_probe.check_expired,
                           clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.done = False
@@ -171,11 +175,17 @@ class PlantSimNode(Node):
         self.get_logger().info(
             f'plant {model.name} ({p["sim.clock_mode"]} clock), state every {self.period} s')
 
+    def _other_controller(self):
+        self.other_controller_commands += 1
+
     def _command_sources(self, topic, n):
         self.command_sources = n
         if n > 1:
-            self.get_logger().error(f'{n} controllers publish on {topic} at once: the stern '
-                                    'plane follows whichever spoke last')
+            if self._sources_warn.ready():
+                self.get_logger().error(
+                    f'{n} controllers publish on {topic} at once: following the one live for '
+                    f'longest, refusing the others ({self.other_controller_commands} '
+                    'commands so far)')
         elif n == 1 and self.source_probe.trackers[topic].writers_seen > 1:
             self.get_logger().info(f'one controller on {topic} again')
 

@@ -1,0 +1,119 @@
+"""SourceTracker under a rogue writer (issue 18): only the incumbent's samples are used, and
+not one sample of another writer, whatever the other's rate, bursts, lost samples or where
+its numbers start (below the incumbent's and crossing them, just below, far above); a
+doubtful crossing costs the incumbent a few samples, not the loop. Synthetic arrivals,
+seeded: counts, not wall time."""
+
+import random
+
+import pytest
+
+from auv_depth_control.sources import SourceTracker
+
+GOOD_RATE = 50.0     # Hz, the incumbent
+GOOD_START = 3000    # its first number when the test begins (it has been running)
+
+
+def _arrivals(seed, rogue_start=1, rate=20000.0, burst=20, drop=0.3, steady=None,
+              good_loss=0.0):
+    """(source time, who, number) of the incumbent (4 s) and a rogue from t = 0.5 s."""
+    rng = random.Random(seed)
+    ev = [(k / GOOD_RATE, 'good', GOOD_START + k) for k in range(200)
+          if k < 10 or rng.random() >= good_loss]
+    seq, t = rogue_start - 1, 0.5
+    while t < 4.0:
+        if steady:
+            seq += 1
+            ev.append((t, 'rogue', seq))
+            t += 1.0 / steady
+            continue
+        for j in range(burst):   # a tight publish loop: bursts, then a sleep
+            seq += 1
+            if rng.random() >= drop:   # lost in the reader's queue: a gap in the numbers
+                ev.append((t + j * 15e-6, 'rogue', seq))
+        t += burst / rate
+    ev.sort()
+    return ev, rng
+
+
+def _run(ev, rng):
+    tr = SourceTracker()
+    used_rogue, refused_good, run, longest = 0, 0, 0, 0
+    for src, who, seq in ev:
+        tr.offer(seq, src + rng.random() * 1e-3, src)   # arrival: up to 1 ms later
+        if who == 'rogue':
+            used_rogue += tr.use
+        elif tr.use:
+            run = 0
+        else:
+            refused_good += 1
+            run += 1
+            longest = max(longest, run)
+    return used_rogue, refused_good, longest, tr
+
+
+CASES = {
+    'flood 20 kHz from 1, 30 % lost': {},
+    'flood 20 kHz, none lost': {'drop': 0.0},
+    'flood 20 kHz, 60 % lost': {'drop': 0.6},
+    'flood 3 kHz': {'rate': 3000.0, 'burst': 3},
+    'flood 7 kHz starting just below': {'rate': 7000.0, 'burst': 7, 'rogue_start': 3010},
+    'flood starting far above': {'rogue_start': 10 ** 6},
+    'flood while the incumbent loses 20 %': {'good_loss': 0.2},
+    'a 100 Hz rogue crossing': {'steady': 100.0, 'rogue_start': 2985},
+    'a 200 Hz rogue crossing': {'steady': 200.0, 'rogue_start': 2950},
+    'a 50 Hz rogue (same rate)': {'steady': 50.0},
+}
+
+
+@pytest.mark.parametrize('seed', range(6))
+@pytest.mark.parametrize('case', CASES)
+def test_no_sample_of_a_rogue_is_used_and_the_incumbent_keeps_control(case, seed):
+    ev, rng = _arrivals(seed, **CASES[case])
+    used_rogue, refused_good, longest, tr = _run(ev, rng)
+    assert used_rogue == 0, f'{case}: {used_rogue} rogue samples used'
+    # A crossing refuses a few incumbent samples (doubt), never 25 in a row (0.5 s, the
+    # watchdog): the loop goes on on the incumbent.
+    assert longest < 25, f'{case}: {longest} incumbent samples refused in a row'
+    assert refused_good <= 30, refused_good
+    assert tr.writers_seen == 2
+
+
+def test_the_first_sample_of_a_rogue_numbered_above_the_incumbent_is_not_used():
+    tr = SourceTracker()
+    for k in range(20):
+        tr.offer(500 + k, 0.02 * k)
+        assert tr.use
+    tr.offer(900, 0.4005)          # a jump no 50 Hz writer makes in 0.5 ms: another writer
+    assert not tr.use and tr.live(0.4005) == 2
+    tr.offer(520, 0.41)            # the incumbent goes on
+    assert tr.use
+
+
+def test_while_two_writers_cannot_be_told_apart_nothing_is_used():
+    """Same rate, numbers 2 apart: which is whose cannot be decided, so nothing is used
+    (the watchdog's failsafe), until one of them stops."""
+    tr = SourceTracker(0.5)
+    for k in range(20):
+        tr.offer(100 + k, 0.02 * k)
+    used = []
+    for k in range(20, 60):
+        tr.offer(100 + k, 0.02 * k)
+        used.append(tr.use)
+        tr.offer(100 + k - 2, 0.02 * k + 0.001)
+        used.append(tr.use)
+    assert not any(used[2:])
+    for k in range(60, 100):   # the rogue stopped: the incumbent alone again after 0.5 s
+        tr.offer(100 + k, 0.02 * k)
+    assert tr.use and tr.live(0.02 * 99) == 1
+
+
+def test_a_silent_incumbent_hands_over_and_the_newcomer_is_used():
+    tr = SourceTracker(0.7)
+    for k in range(50):
+        tr.offer(1000 + k, 0.02 * k)
+    last = 0.02 * 49
+    tr.offer(1, last + 0.1)        # a restarted plant while the old one is still in the window
+    assert not tr.use
+    tr.offer(2, last + 0.75)       # the old one's window has passed
+    assert tr.use and tr.takeovers == 1
