@@ -415,7 +415,7 @@ class DepthControllerNode(LifecycleNode):
             if topic == 'state':
                 self.get_logger().error(
                     f'{n} live publishers on state: using the one live for longest, refusing '
-                    f'the others\' samples ({self.rogue_state} so far)')
+                    f'samples of the others ({self.rogue_state} so far)')
             else:
                 self.get_logger().error(f'{n} live publishers on {topic}: refusing every '
                                         'sample until one is left')

@@ -41,25 +41,32 @@ SOURCE_WINDOW = 1.0   # s: a publisher that sent nothing for this long no longer
 
 
 class _Stream:
-    """One writer as seen from its samples."""
+    """One writer as seen from its samples: its last four (number, source time)."""
 
-    __slots__ = ('seq', 'arrival', 'src', 'first', 'mark')
+    __slots__ = ('seq', 'arrival', 'src', 'first', 'ring')
 
     def __init__(self, seq, now, src):
         self.seq, self.arrival, self.src, self.first = seq, now, src, now
-        self.mark = None   # (seq, src, samples) at the end of a doubtful period
+        self.ring = [(seq, src)]
 
     def take(self, seq, now, src):
         self.seq, self.arrival, self.src = seq, now, src
-        if self.mark is not None:
-            self.mark[2] += 1
+        ring = self.ring
+        ring.append((seq, src))
+        if len(ring) > 4:
+            del ring[0]
 
-    def rate_since_mark(self):
-        """Numbers per second of source time since the mark (None before 3 samples)."""
-        m = self.mark
-        if m is None or m[2] < 3 or self.src <= m[1]:
-            return None
-        return (self.seq - m[0]) / (self.src - m[1])
+    def sends_at(self, rate):
+        """Whether its last samples came at ``rate`` (numbers per second of source time):
+        the last step within a factor of 3, the last three within a factor of 1.5."""
+        ring = self.ring
+        if len(ring) < 4:
+            return False
+        (s0, t0), (s2, t2), (s3, t3) = ring[0], ring[2], ring[3]
+        if not (t3 > t2 and t3 > t0):
+            return False
+        last, three = (s3 - s2) / (t3 - t2), (s3 - s0) / (t3 - t0)
+        return rate / 3.0 <= last <= 3.0 * rate and rate / 1.5 <= three <= 1.5 * rate
 
 
 class SourceTracker:
@@ -73,19 +80,20 @@ class SourceTracker:
     be used (``use``) by these rules, all of which refuse rather than risk:
 
     - only the incumbent's samples are used;
-    - a jump in the incumbent's numbers while another writer is within ``JUMP`` numbers
-      below is taken for that writer's (a fast writer whose lost samples jumped it past);
-    - while another writer's last number is within ``NEAR`` of the incumbent's, the
-      incumbent's samples are refused (doubtful: which stream is whose may swap there);
-    - after such a doubtful period, the incumbent's samples are used again once the writer
-      that keeps its label sends at the rate the incumbent had before (within a factor of
-      2, over 3 samples); if another writer does and it does not, the labels are swapped.
+    - a jump of the incumbent's numbers (more than ``JUMP``) faster than it ever sent is a
+      new writer (one that started above it);
+    - with other writers live, an incumbent sample is used only if no other writer's last
+      number is within ``NEAR`` of it, and the incumbent's last four samples came at the
+      rate it had while it was alone (``_Stream.sends_at``); a crossing that swapped which
+      stream is whose is put right by that rate: when the incumbent's stream no longer
+      sends at it and exactly one other does, that one is the incumbent;
+    - with other writers live and no rate known yet (two from the start), nothing is used.
 
     When the incumbent stops sending, the next oldest live writer takes over after the
     window (a restarted plant: its predecessor's window, then its own samples)."""
 
     NEAR = 8     # numbers: another writer this close to the incumbent makes it doubtful
-    JUMP = 64    # numbers: a jump past a writer this close below is taken for that writer's
+    JUMP = 64    # numbers: a jump of the incumbent up to this is never a new writer
 
     def __init__(self, window=SOURCE_WINDOW):
         if not window > 0.0:
@@ -98,10 +106,10 @@ class SourceTracker:
         self.refused = 0          # samples offered and not to be used
         self.doubtful = 0         # incumbent samples refused while in doubt
         self.takeovers = 0        # times another writer became the incumbent
+        self.relabels = 0         # crossings put right by the rate
         self._next_expire = -math.inf
-        self._rate = None         # the incumbent's numbers per second before any doubt
+        self._rate = None         # the incumbent's numbers per second while alone
         self._rate_mark = None    # (seq, src) where that rate is measured from
-        self._doubt = False       # a doubtful period: waiting for the rate to say who is who
 
     def offer(self, seq, now, src=None):
         """Record a sample (``src``: its source timestamp, s; the arrival when None); returns
@@ -123,35 +131,24 @@ class SourceTracker:
                     best, second = s, best
                 elif second is None or s.seq > second.seq:
                     second = s
+        inc = streams[0] if streams else None
+        if best is inc and best is not None and seq > inc.seq + 1:
+            if self._rate is not None and seq - inc.seq > max(
+                    self.JUMP, 4.0 * self._rate * (src - inc.src)):
+                best = None   # faster than the incumbent ever sent: a writer above it
         if best is None:
             streams.append(_Stream(seq, now, src))
             self.writers_seen += 1
             if len(streams) == 1:
-                self._rate, self._rate_mark, self._doubt = None, (seq, src), False
-            self.use = use = len(streams) == 1
-            self.refused += not use
-            return len(streams)
-        inc = streams[0]
-        jump = False
-        if best is inc and seq > inc.seq + 1:
-            if self._rate is not None and seq - inc.seq > max(
-                    self.JUMP, 4.0 * self._rate * (src - inc.src)):
-                # faster than the incumbent ever sent: a writer that started above it
-                streams.append(_Stream(seq, now, src))
-                self.writers_seen += 1
-                self.use = False
-                self.refused += 1
-                return len(streams)
-            # lost samples of the incumbent, or another writer jumping past it: in doubt
-            jump = second is not None and seq - second.seq <= self.JUMP
-        best.take(seq, now, src)
-        use = best is inc
-        if len(streams) == 1:
-            self._doubt = False
-            self._learn(inc)
-        elif use or abs(best.seq - inc.seq) <= self.NEAR:
-            # (the labels may swap in _judge: the sample is used only as the incumbent's)
-            use = self._judge(inc, jump) and best is streams[0]
+                self._rate, self._rate_mark = None, (seq, src)
+            use = len(streams) == 1
+        else:
+            best.take(seq, now, src)
+            if len(streams) == 1:
+                self._learn(best)
+                use = True
+            else:
+                use = self._judge(best)
         self.use = use
         self.refused += not use
         return len(streams)
@@ -165,44 +162,26 @@ class SourceTracker:
         self._rate = r if self._rate is None else 0.5 * (self._rate + r)
         self._rate_mark = (inc.seq, inc.src)
 
-    def _judge(self, inc, jump=False):
-        """Whether the incumbent's sample may be used with other writers live."""
-        near = jump or any(abs(s.seq - inc.seq) <= self.NEAR for s in self._streams[1:])
-        if near:
-            if not self._doubt:
-                self._doubt = True
-            for s in self._streams:
-                s.mark = None
+    def _judge(self, got):
+        """Whether a sample that continued ``got`` may be used with other writers live."""
+        streams, rate = self._streams, self._rate
+        if rate is None:
+            return False
+        inc = streams[0]
+        if got is not inc:
+            if inc.sends_at(rate) or not got.sends_at(rate):
+                return False
+            if any(s is not got and s.sends_at(rate) for s in streams[1:]):
+                return False
+            streams.remove(got)   # the crossing swapped the streams: the incumbent is this
+            streams.insert(0, got)
+            self.relabels += 1
+            inc = got
+        if any(abs(s.seq - inc.seq) <= self.NEAR for s in streams[1:]) \
+                or not inc.sends_at(rate):
             self.doubtful += 1
             return False
-        if not self._doubt:
-            return True
-        for s in self._streams:   # a doubtful period ended: who sends at the old rate?
-            if s.mark is None:
-                s.mark = [s.seq, s.src, 0]
-        if self._rate is None:
-            return False   # nothing to tell them apart by: refuse while several are live
-        # Each writer's distance from the old rate (a factor, in log); the closest must be
-        # within a factor of 2 and every other one farther by a factor of 1.5 at least.
-        far = []
-        for st in self._streams:
-            r = st.rate_since_mark()
-            if r is None:
-                break   # not every writer has said its rate yet: wait
-            far.append((abs(math.log(max(r, 1e-9) / self._rate)), st))
-        else:
-            far.sort(key=lambda x: x[0])
-            if far[0][0] < math.log(2.0) and far[1][0] - far[0][0] > math.log(1.5):
-                if far[0][1] is not inc:   # the labels had swapped: the old writer is this
-                    self._streams.remove(far[0][1])
-                    self._streams.insert(0, far[0][1])
-                self._doubt = False
-        if not self._doubt:
-            for s in self._streams:
-                s.mark = None
-            return True
-        self.doubtful += 1
-        return False
+        return True
 
     def _expire(self, now):
         self._next_expire = now + 0.1 * self.window
@@ -210,10 +189,8 @@ class SourceTracker:
         self._streams = [s for s in self._streams if now - s.arrival <= self.window]
         if first is not None and self._streams and self._streams[0] is not first:
             self.takeovers += 1
-            self._rate, self._rate_mark, self._doubt = None, (self._streams[0].seq,
-                                                              self._streams[0].src), False
-        if len(self._streams) == 1 and self._doubt:
-            self._doubt = False
+            new = self._streams[0]
+            self._rate, self._rate_mark = None, (new.seq, new.src)
 
     def live(self, now):
         """Writers that sent within the window (0 when none sent or the rmw has no numbers)."""

@@ -15,12 +15,20 @@ GOOD_START = 3000    # its first number when the test begins (it has been runnin
 
 
 def _arrivals(seed, rogue_start=1, rate=20000.0, burst=20, drop=0.3, steady=None,
-              good_loss=0.0):
-    """(source time, who, number) of the incumbent (4 s) and a rogue from t = 0.5 s."""
+              good_loss=0.0, rogues=1):
+    """(source time, who, number) of the incumbent (4 s) and rogues from t = 0.5 s."""
     rng = random.Random(seed)
     ev = [(k / GOOD_RATE, 'good', GOOD_START + k) for k in range(200)
           if k < 10 or rng.random() >= good_loss]
-    seq, t = rogue_start - 1, 0.5
+    for r in range(rogues):
+        ev += _rogue(rng, rogue_start, rate, burst, drop, steady, 0.5 + r * 7e-6)
+    ev.sort()
+    return ev, rng
+
+
+def _rogue(rng, rogue_start, rate, burst, drop, steady, t):
+    ev = []
+    seq = rogue_start - 1
     while t < 4.0:
         if steady:
             seq += 1
@@ -32,8 +40,7 @@ def _arrivals(seed, rogue_start=1, rate=20000.0, burst=20, drop=0.3, steady=None
             if rng.random() >= drop:   # lost in the reader's queue: a gap in the numbers
                 ev.append((t + j * 15e-6, 'rogue', seq))
         t += burst / rate
-    ev.sort()
-    return ev, rng
+    return ev
 
 
 def _run(ev, rng):
@@ -63,6 +70,9 @@ CASES = {
     'a 100 Hz rogue crossing': {'steady': 100.0, 'rogue_start': 2985},
     'a 200 Hz rogue crossing': {'steady': 200.0, 'rogue_start': 2950},
     'a 50 Hz rogue (same rate)': {'steady': 50.0},
+    'two 10 kHz floods started together': {'rate': 10000.0, 'burst': 10, 'rogues': 2},
+    'three 7 kHz floods from just below': {'rate': 7000.0, 'burst': 7, 'rogues': 3,
+                                           'rogue_start': 3005},
 }
 
 
@@ -76,7 +86,7 @@ def test_no_sample_of_a_rogue_is_used_and_the_incumbent_keeps_control(case, seed
     # watchdog): the loop goes on on the incumbent.
     assert longest < 25, f'{case}: {longest} incumbent samples refused in a row'
     assert refused_good <= 30, refused_good
-    assert tr.writers_seen == 2
+    assert tr.writers_seen == 1 + CASES[case].get('rogues', 1)
 
 
 def test_the_first_sample_of_a_rogue_numbered_above_the_incumbent_is_not_used():
