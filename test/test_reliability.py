@@ -138,7 +138,7 @@ def test_flood_of_duplicate_stamps_keeps_the_loop_running(ros_context, executor,
             executor.spin_once(timeout_sec=0.01)
         reader.join(5.0)
         t_end = lines[-1][0]
-        sent = int(lines[-1][1])
+        sent = int(lines[-1][1].split()[0])
         times = [t for t in probe.cmd_times if t_start + 0.7 <= t <= t_end]
         gaps = [b - a for a, b in zip([t_start + 0.7] + times, times + [t_end])]
         gap = max(gaps)

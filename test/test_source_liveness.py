@@ -5,8 +5,10 @@
   samples within ``SOURCE_WINDOW`` of the old one's last sample, while the graph still counts
   two publishers (before: every sample refused for as long as the graph said two).
 - A second live source on ``state`` is detected within a second and reported (/diagnostics
-  ERROR naming the topic); a second controller on ``delta_s_cmd`` is noticed by the plant
-  within a second (``command_sources``, an ERROR in its log).
+  ERROR naming the topic); the incumbent keeps control and no sample of the newcomer is
+  used. A second controller on ``delta_s_cmd`` is noticed by the plant within a second
+  (``command_sources``, an ERROR in its log); the plant follows the first and refuses the
+  other's commands until the first stops.
 - kill -9 of the plant process and a restart: control resumes within the README's 4 s of the
   restart (before: 15-19 s).
 """
@@ -115,13 +117,14 @@ def test_a_second_live_state_source_is_reported_within_a_second(ros_context, exe
                     and '2 live publishers on state' in diag[-1].status[0].message, 1.0,
                     executor), diag[-1:]
     print(f'second live source detected {detected:.3f} s after its first sample')
-    n0 = ctrl.autopilot.rejected_state
-    held = ctrl.autopilot.state
-    assert wait_for(lambda: ctrl.autopilot.rejected_state > n0 + 20, 2.0, executor)
-    # Once detected, no sample of either source is used. (Before detection, one or two of
-    # plant_b's first samples can reach the loop: the probe counts a writer from its first
-    # sample, about 20 ms late; the coordinator's note records this gap.)
-    assert ctrl.autopilot.state == held
+    n0 = ctrl.rogue_state
+    depths = set()
+    assert wait_for(lambda: depths.add(ctrl.autopilot.state.depth)
+                    or ctrl.rogue_state > n0 + 20, 2.0, executor)
+    # The incumbent (plant_a, live for longest) keeps control; not one sample of the
+    # newcomer is used, from its first on (the probe judges each sample before it is used).
+    assert depths == {3.0}
+    assert ctrl.status is not None and not ctrl.status.failsafe
     b.on = False        # silent (endpoint kept): the first source is used again
     assert wait_for(lambda: ctrl.live_sources('state') == 1 and diag
                     and diag[-1].status[0].level != DiagnosticStatus.ERROR,
@@ -152,8 +155,13 @@ def test_the_plant_notices_two_controllers_within_a_second(ros_context, executor
     assert wait_for(lambda: plant.command_sources == 2, 1.0, executor), \
         'two controllers not noticed within 1 s'
     print(f'two controllers noticed after {time.monotonic() - t0:.3f} s')
-    on[0] = False
+    seen = set()
+    assert wait_for(lambda: seen.add(plant.command) or plant.other_controller_commands > 20,
+                    5.0, executor)
+    assert seen == {0.05}   # the controller live for longest is followed, the other refused
+    on[0] = False            # it stops: the other takes over after the window
     assert wait_for(lambda: plant.command_sources == 1, SOURCE_WINDOW + 1.0, executor)
+    assert wait_for(lambda: plant.command == -0.3, 2.0, executor)
 
 
 def _exe(package, name):
