@@ -310,10 +310,12 @@ def _level(probe):
 
 
 @pytest.mark.timing
-def test_two_sources_on_state_are_an_error_and_refused(ros_context, executor):
+def test_a_second_source_on_state_is_an_error_and_never_used(ros_context, executor):
     """A second publisher with other data on ``state``: within 0.5 s /diagnostics says ERROR
-    'publishers on state' and no sample of either is used (before the fix: the depth jumped
-    between the sources 54 times in 10 s); once it is gone, control resumes."""
+    'publishers on state'; the incumbent (the probe, live for longest) keeps control and no
+    sample of the newcomer is used (before the first fix: the depth jumped between the
+    sources 54 times in 10 s; before the incumbent rule: every sample of both refused, the
+    failsafe); once it is gone, the ERROR goes."""
     probe = Probe(ros_context)
     ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
         AUTOPILOT_YAML, overrides=['diagnostics_period:=0.1']))
@@ -337,16 +339,17 @@ def test_two_sources_on_state_are_an_error_and_refused(ros_context, executor):
                     executor), probe.diag[-1:]
     print(f'two sources reported after {time.monotonic() - t0:.2f} s: '
           f'{probe.diag[-1].status[0].message}')
-    held, n0 = ap.state, ap.rejected_state
-    # For 1 s and until 40 more samples are refused, none is used: the count is waited for,
-    # not expected within the second (a starved test process publishes fewer samples a
-    # second: slow, not wrong).
+    n0, s0 = ctrl.rogue_state, ap.state.stamp
+    # For 1 s and until 40 more samples are refused, none of the newcomer's is used: the
+    # count is waited for, not expected within the second (a starved test process
+    # publishes fewer samples a second: slow, not wrong).
     t1 = time.monotonic()
-    while (ap.rejected_state <= n0 + 40 or time.monotonic() - t1 < 1.0) \
+    while (ctrl.rogue_state <= n0 + 40 or time.monotonic() - t1 < 1.0) \
             and time.monotonic() - t1 < 30.0:
         executor.spin_once(timeout_sec=0.01)
-        assert ap.state is held, 'a sample was used while two sources publish'
-    assert ap.rejected_state > n0 + 40, (ap.rejected_state, n0)
+        assert ap.state.depth != 50.0, 'a sample of the newcomer was used'
+    assert ctrl.rogue_state > n0 + 40, (ctrl.rogue_state, n0)
+    assert ap.state.stamp > s0   # the incumbent's samples went on being used
     executor.remove_node(rogue)
     rogue.destroy_node()
     # The probe's state carries no speed: the controlling level is WARN, saying so (exactly
