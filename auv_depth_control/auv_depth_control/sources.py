@@ -80,8 +80,8 @@ class SourceTracker:
     be used (``use``) by these rules, all of which refuse rather than risk:
 
     - only the incumbent's samples are used;
-    - a jump of the incumbent's numbers (more than ``JUMP``) faster than it ever sent is a
-      new writer (one that started above it);
+    - a jump of the incumbent's numbers by more than ``JUMP`` and faster than it ever sent
+      (any such jump before its rate is known) is a new writer (one that started above it);
     - with other writers live, an incumbent sample is used only if no other writer's last
       number is within ``NEAR`` of it, and the incumbent's last four samples came at the
       rate it had while it was alone (``_Stream.sends_at``); a crossing that swapped which
@@ -133,8 +133,8 @@ class SourceTracker:
                     second = s
         inc = streams[0] if streams else None
         if best is inc and best is not None and seq > inc.seq + 1:
-            if self._rate is not None and seq - inc.seq > max(
-                    self.JUMP, 4.0 * self._rate * (src - inc.src)):
+            if seq - inc.seq > max(self.JUMP, 0.0 if self._rate is None
+                                   else 4.0 * self._rate * (src - inc.src)):
                 best = None   # faster than the incumbent ever sent: a writer above it
         if best is None:
             streams.append(_Stream(seq, now, src))

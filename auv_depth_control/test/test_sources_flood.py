@@ -127,3 +127,15 @@ def test_a_silent_incumbent_hands_over_and_the_newcomer_is_used():
     assert not tr.use
     tr.offer(2, last + 0.75)       # the old one's window has passed
     assert tr.use and tr.takeovers == 1
+
+
+def test_a_rogue_numbered_above_a_new_incumbent_is_not_used_before_its_rate_is_known():
+    tr = SourceTracker()
+    tr.offer(40, 0.0)
+    tr.offer(41, 0.02)
+    tr.offer(5000, 0.021)          # 20 ms after the incumbent appeared: no rate yet
+    assert not tr.use and tr.live(0.021) == 2
+    tr.offer(5001, 0.022)
+    assert not tr.use
+    tr.offer(42, 0.04)             # no rate to tell them apart by: nothing used while both live
+    assert not tr.use
