@@ -41,7 +41,7 @@ class Good(Node):
 
     def __init__(self, context):
         super().__init__('good_plant', context=context)
-        self.k, self.sent, self.flooding = 0, {}, False
+        self.k, self.sent, self.flooding, self.on = 0, {}, False, True
         self.cs, self.diag = [], []
         self.pub = self.create_publisher(DepthPlaneState, 'state', CONTROL_QOS)
         self.sp = self.create_publisher(DepthSetpoint, 'depth_setpoint', CONTROL_QOS)
@@ -53,6 +53,8 @@ class Good(Node):
         self.create_timer(0.1, lambda: self.sp.publish(DepthSetpoint(depth=3.0)))
 
     def _tick(self):
+        if not self.on:
+            return
         m = DepthPlaneState()
         m.header.stamp = self.get_clock().now().to_msg()
         m.header.frame_id = 'base_link_frd'
@@ -123,6 +125,57 @@ def test_a_state_flood_never_reaches_the_loop_and_the_incumbent_keeps_control(
     assert any('live publishers on state' in e for e in errors), errors[-3:]
     refused = during[-1].rejected_state_samples - during[0].rejected_state_samples
     assert refused >= 0.5 * sent, (refused, sent)
+
+
+def test_a_runaway_incumbent_repeating_its_last_sample_is_refused_before_decoding(
+        ros_context, executor, domain_id, tmp_path):
+    """The plant itself runs away: the same bytes as its last sample, thousands of times
+    (its own writer, so the incumbent rule does not apply): each is refused as a duplicate
+    (counted, never used a second time), and the loop goes to its failsafe on stale data,
+    then back when fresh samples come."""
+    env = _env(domain_id)
+    log = open(tmp_path / 'controller.log', 'w')
+    ctrl = subprocess.Popen(
+        [os.path.join(get_package_prefix('auv_depth_control'), 'lib', 'auv_depth_control',
+                      'depth_controller'),
+         *params_args(AUTOPILOT_YAML, overrides=['state.frozen_timeout:=0.0'])],
+        env=env, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        good = Good(ros_context)
+        executor.add_node(good)
+        assert wait_for(lambda: sum(not m.failsafe_active for _, m in good.cs) > 25, 60.0,
+                        executor), 'no closed loop'
+        from rclpy.serialization import serialize_message
+        good.on = False              # the plant's own timer stops; it repeats one sample
+        m = DepthPlaneState()
+        m.header.stamp = good.get_clock().now().to_msg()
+        m.depth = 3.25
+        data = serialize_message(m)
+        good.pub.publish(data)       # accepted once (fresh)
+        assert wait_for(lambda: any(round(c.depth, 6) == 3.25 for _, c in good.cs), 10.0,
+                        executor)
+        r0 = good.cs[-1][1].rejected_state_samples
+        n = 0
+        for _ in range(30):          # 3000 repeats in bursts, spinning in between
+            for _ in range(100):
+                good.pub.publish(data)
+            n += 100
+            executor.spin_once(timeout_sec=0.0)
+        assert wait_for(lambda: any(c.failsafe_active for _, c in good.cs[-20:]), 10.0,
+                        executor)
+        # (the writer's KEEP_LAST 100 history drops part of each burst before delivery)
+        assert wait_for(lambda: good.cs[-1][1].rejected_state_samples - r0 >= 100,
+                        10.0, executor), (good.cs[-1][1].rejected_state_samples - r0, n)
+        # never used a second time: no step ran on a newer state than 3.25 m's meanwhile
+        assert all(round(c.depth, 6) == 3.25 for f, c in good.cs[-10:] if not c.failsafe_active)
+        good.on = True
+        assert wait_for(lambda: not good.cs[-1][1].failsafe_active, 10.0, executor)
+        log.flush()
+    finally:
+        stop_processes([ctrl])
+        log.close()
+    text = open(tmp_path / 'controller.log').read()
+    assert 'the same sample again (duplicate)' in text
 
 
 def test_a_command_flood_never_reaches_the_stern_plane(ros_context, executor, domain_id):

@@ -77,7 +77,7 @@ from sensor_msgs.msg import JointState
 
 from auv_depth_control.actuator_monitor import ActuatorSupervisor
 from auv_depth_control.autopilot import Autopilot, ERROR, OK, WARN
-from auv_depth_control.cdr import fast_callback
+from auv_depth_control.cdr import decoder, fast_callback
 from auv_depth_control.cdr_encode import fast_publish
 from auv_depth_control.exceptions import ConfigError, StartupError
 from auv_depth_control.lockstep import LockstepPairing
@@ -235,7 +235,7 @@ class DepthControllerNode(LifecycleNode):
         # for longest); another's are dropped from the message info and counted.
         self.rogue_state = 0
         self._rogue_warn = Throttle(2.0)
-        cb, raw = fast_callback(DepthPlaneState, self._on_state)
+        cb, raw = self._state_callback()
         ents.append(self.create_subscription(
             DepthPlaneState, 'state', self.source_probe.callback(
                 'state', cb, exclusive=True, refused=self._rogue_sample), CONTROL_QOS,
@@ -444,6 +444,42 @@ class DepthControllerNode(LifecycleNode):
         for task in self.periodic:
             task.poll()
 
+    def _state_callback(self):
+        """``(callback, raw)`` of the state subscription. Raw (cdr.py): the same bytes as the
+        last accepted sample (a runaway writer repeating itself) are refused before decoding,
+        as the autopilot would refuse them (a stamp not newer), except in simulation time and
+        in lockstep (a re-sent state is answered) and when the wall clock went back (the
+        autopilot's time-jump rule decides then); bytes that are no message are counted."""
+        self._raw = self._last_state_raw = None
+        self._last_state_wall = -math.inf
+        cb, raw = fast_callback(DepthPlaneState, self._on_state)
+        if not raw:
+            return cb, raw
+        dec = decoder(DepthPlaneState)
+        check = not (self.lockstep or self._use_sim_time)
+
+        def on_bytes(data):
+            if check and data == self._last_state_raw and (
+                    time.time() >= self._last_state_wall
+                    - max(self.autopilot.settings.state_time_jump, 0.0)):
+                self.autopilot.rejected_state += 1
+                self._poll()
+                if self._state_warn.ready():
+                    self.get_logger().warn('state rejected: the same sample again (duplicate)')
+                return
+            msg = dec(data)
+            if msg is None:
+                self.autopilot.rejected_state += 1
+                self._poll()
+                if self._state_warn.ready():
+                    self.get_logger().warn('state rejected: bytes that are not a '
+                                           'DepthPlaneState')
+                return
+            self._raw = data
+            self._on_state(msg)
+            self._raw = None
+        return on_bytes, True
+
     def _on_state(self, msg):
         self._poll()
         stamp = stamp_to_sec(msg.header.stamp)
@@ -463,6 +499,7 @@ class DepthControllerNode(LifecycleNode):
             if self._state_warn.ready():
                 self.get_logger().warn(f'state rejected: {reason}')
             return
+        self._last_state_raw, self._last_state_wall = self._raw, clock
         if self.autopilot.time_jumps != jumps:
             self.get_logger().warn(f'time went back to {stamp:.3f} s (restarted simulation or '
                                    'clock reset): loops re-initialised, control goes on')
