@@ -14,9 +14,12 @@ goes stale, and control resumes by itself.
 
 One source per input, judged by what the publishers send (``sources.SourceProbe``: the
 DDS publication sequence numbers tell writers apart; a writer is live while it sent within
-``sources.SOURCE_WINDOW``, 1 s): while ``state`` or ``depth_setpoint`` has more than one live
-publisher, every sample of that input is refused (nothing tells which one is right), so the
-watchdog commands the failsafe, and /diagnostics reports ERROR naming the topic and the count.
+``sources.SOURCE_WINDOW``, 1 s). ``state``: the incumbent wins, the writer live for longest
+is used and every sample of another is dropped from its message info before decoding
+(``sources.SourceTracker``: doubtful samples near a crossing of the writers' numbers are
+refused too), counted, and /diagnostics reports ERROR naming the topic and the count while
+the loop goes on. ``depth_setpoint``: while it has more than one live publisher, every
+setpoint is refused, so the watchdog commands the failsafe (ERROR as above).
 A dead endpoint still in the graph (a process killed with SIGKILL stays there about 20 s)
 blocks nothing: a restarted plant is used as soon as the dead one's window has passed. The
 graph's count is only reported (``graph_publishers`` in /diagnostics).
