@@ -9,7 +9,11 @@ publication sequence number of each sample (rmw ``publication_sequence_number``:
 continues the stream whose last number is the largest one below its own; a sample that
 continues none (its number is not above any live stream's) is a new writer. So a second live
 writer shows up with its first sample (two streams cannot share a number), and a dead one
-stops counting ``window`` s after its last sample, whatever the graph says.
+stops counting ``window`` s after its last sample, whatever the graph says. The tracker also
+says which writer's samples may be used (``SourceTracker.use``: the incumbent's, the writer
+live for longest, when it can be told apart; see the class), and ``callback(..., exclusive=
+True)`` drops the others' before the message is decoded, so a rogue's flood costs a few
+microseconds per sample and never reaches ``fn``.
 
 ``SourceTracker`` is the pure rule (tested directly); ``SourceProbe`` feeds it from the message
 info of the node's own subscriptions: ``probe.callback(topic, fn)`` is the subscription's
