@@ -62,7 +62,9 @@ class _Stream:
 
     def sends_at(self, rate):
         """Whether its last samples came at ``rate`` (numbers per second of source time):
-        the last step within a factor of 3, the last three within a factor of 1.5."""
+        the last step at most 3 times faster and the last three at most 1.5 times faster
+        (a rogue's sample taken for the incumbent's is faster); slower by up to 10 and 4
+        times (a writer whose timer a loaded machine delayed)."""
         ring = self.ring
         if len(ring) < 4:
             return False
@@ -70,7 +72,7 @@ class _Stream:
         if not (t3 > t2 and t3 > t0):
             return False
         last, three = (s3 - s2) / (t3 - t2), (s3 - s0) / (t3 - t0)
-        return rate / 3.0 <= last <= 3.0 * rate and rate / 1.5 <= three <= 1.5 * rate
+        return rate / 10.0 <= last <= 8.0 * rate and rate / 4.0 <= three <= 1.8 * rate
 
 
 class SourceTracker:
@@ -88,7 +90,8 @@ class SourceTracker:
       (any such jump before its rate is known) is a new writer (one that started above it);
     - with other writers live, an incumbent sample is used only if no other writer's last
       number is within ``NEAR`` of it, and the incumbent's last four samples came at the
-      rate it had while it was alone (``_Stream.sends_at``); a crossing that swapped which
+      rate it had while it was alone (``_Stream.sends_at``: not faster, and not much
+      slower); a crossing that swapped which
       stream is whose is put right by that rate: when the incumbent's stream no longer
       sends at it and exactly one other does, that one is the incumbent;
     - with other writers live and no rate known yet (two from the start), nothing is used.

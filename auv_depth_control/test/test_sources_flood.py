@@ -139,3 +139,30 @@ def test_a_rogue_numbered_above_a_new_incumbent_is_not_used_before_its_rate_is_k
     assert not tr.use
     tr.offer(42, 0.04)             # no rate to tell them apart by: nothing used while both live
     assert not tr.use
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_an_incumbent_whose_timer_a_loaded_machine_delays_keeps_control(seed):
+    """The incumbent's samples come 5-35 ms apart, with a 150 ms stall now and then, while a
+    20 kHz flood numbered far above it is live: at least 85 % of its samples are used (the
+    rest fail the rate check: three intervals summing to under 33 ms look 1.8 times too
+    fast), and none of the flood's."""
+    rng = random.Random(seed)
+    tr = SourceTracker()
+    t, seq, events = 0.0, GOOD_START, []
+    while t < 4.0:
+        events.append((t, 'good', seq))
+        seq += 1
+        t += 0.15 if rng.random() < 0.03 else rng.uniform(0.005, 0.035)
+    events += _rogue(rng, 10 ** 6, 20000.0, 20, 0.3, None, 0.5)
+    events.sort()
+    good = used = rogue = 0
+    for src, who, n in events:
+        tr.offer(n, src + rng.random() * 1e-3, src)
+        if who == 'good':
+            good += 1
+            used += tr.use
+        else:
+            rogue += tr.use
+    assert rogue == 0
+    assert used >= 0.85 * good, (used, good)
