@@ -97,10 +97,12 @@ class SourceTracker:
     - with other writers live and no rate known yet (two from the start), nothing is used.
 
     When the incumbent stops sending, the next oldest live writer takes over after the
-    window (a restarted plant: its predecessor's window, then its own samples)."""
+    window (a restarted plant: its predecessor's window, then its own samples), and is used
+    once it sends at the old incumbent's rate, or after ``HOLD`` s alone."""
 
     NEAR = 8     # numbers: another writer this close to the incumbent makes it doubtful
     JUMP = 64    # numbers: a jump of the incumbent up to this is never a new writer
+    HOLD = 5.0   # s: a writer that took over at another rate is used after this alone
 
     def __init__(self, window=SOURCE_WINDOW):
         if not window > 0.0:
@@ -117,6 +119,7 @@ class SourceTracker:
         self._next_expire = -math.inf
         self._rate = None         # the incumbent's numbers per second while alone
         self._rate_mark = None    # (seq, src) where that rate is measured from
+        self._inherited = None    # time of a takeover whose writer is not yet trusted
 
     def offer(self, seq, now, src=None):
         """Record a sample (``src``: its source timestamp, s; the arrival when None); returns
@@ -147,18 +150,35 @@ class SourceTracker:
             streams.append(_Stream(seq, now, src))
             self.writers_seen += 1
             if len(streams) == 1:
-                self._rate, self._rate_mark = None, (seq, src)
+                self._rate, self._rate_mark, self._inherited = None, (seq, src), None
             use = len(streams) == 1
         else:
             best.take(seq, now, src)
             if len(streams) == 1:
-                self._learn(best)
-                use = True
+                use = self._alone(best, now, seq, src)
             else:
-                use = self._judge(best)
+                use = self._judge(best, now)
         self.use = use
         self.refused += not use
         return len(streams)
+
+    def _alone(self, inc, now, seq, src):
+        """A sample of the only live writer. After a takeover (the incumbent went silent while
+        this one was live), or when the incumbent's stream stopped sending at its rate while
+        others were live (a crossing may have handed it another writer's samples), it is
+        used once it sends at the old incumbent's rate (a restarted plant), or after
+        ``HOLD`` s alone (a source restarted at another rate): a rogue flood that outlived a
+        stalled incumbent does not take the loop over at once."""
+        if self._inherited is not None:
+            if inc.sends_at(self._rate):
+                self._inherited = None
+            elif now - self._inherited < self.HOLD:
+                self.doubtful += 1
+                return False
+            else:
+                self._inherited, self._rate, self._rate_mark = None, None, (seq, src)
+        self._learn(inc)
+        return True
 
     def _learn(self, inc):
         """The incumbent's rate while it is alone (over at least a tenth of a second)."""
@@ -169,7 +189,7 @@ class SourceTracker:
         self._rate = r if self._rate is None else 0.5 * (self._rate + r)
         self._rate_mark = (inc.seq, inc.src)
 
-    def _judge(self, got):
+    def _judge(self, got, now):
         """Whether a sample that continued ``got`` may be used with other writers live."""
         streams, rate = self._streams, self._rate
         if rate is None:
@@ -187,7 +207,12 @@ class SourceTracker:
         if any(abs(s.seq - inc.seq) <= self.NEAR for s in streams[1:]) \
                 or not inc.sends_at(rate):
             self.doubtful += 1
+            if self._inherited is None and not inc.sends_at(rate):
+                # the incumbent's stream may carry another writer's samples now: alone
+                # again, it is judged as after a takeover
+                self._inherited = now
             return False
+        self._inherited = None
         return True
 
     def _expire(self, now):
@@ -197,7 +222,9 @@ class SourceTracker:
         if first is not None and self._streams and self._streams[0] is not first:
             self.takeovers += 1
             new = self._streams[0]
-            self._rate, self._rate_mark = None, (new.seq, new.src)
+            self._rate_mark = (new.seq, new.src)
+            if self._rate is not None:
+                self._inherited = now   # the old incumbent's rate judges the new one
 
     def live(self, now):
         """Writers that sent within the window (0 when none sent or the rmw has no numbers)."""

@@ -125,8 +125,26 @@ def test_a_silent_incumbent_hands_over_and_the_newcomer_is_used():
     last = 0.02 * 49
     tr.offer(1, last + 0.1)        # a restarted plant while the old one is still in the window
     assert not tr.use
-    tr.offer(2, last + 0.75)       # the old one's window has passed
-    assert tr.use and tr.takeovers == 1
+    used = []
+    for k in range(2, 8):          # the old one's window has passed: it takes over, and is
+        tr.offer(k, last + 0.73 + 0.02 * k)   # used once it sends at the old rate
+        used.append(tr.use)
+    assert tr.takeovers == 1 and used[-1] and not used[0]
+
+
+def test_a_flood_that_outlives_a_stalled_incumbent_does_not_take_over_at_once():
+    tr = SourceTracker(0.7)
+    for k in range(50):
+        tr.offer(1000 + k, 0.02 * k)
+    last, used = 0.02 * 49, []
+    for k in range(1, 20000):      # the incumbent stalls; a 5 kHz rogue goes on alone
+        tr.offer(k, last + 0.01 + k * 2e-4)
+        used.append(tr.use)
+    assert not any(used)           # 4 s alone: not the old rate, not HOLD yet
+    tr.offer(1050, last + 4.0)     # the incumbent is back, at its rate
+    for k in range(1051, 1056):
+        tr.offer(k, last + 4.0 + 0.02 * (k - 1050))
+    assert tr.use                  # relabelled: the old writer is the incumbent again
 
 
 def test_a_rogue_numbered_above_a_new_incumbent_is_not_used_before_its_rate_is_known():
