@@ -14,9 +14,12 @@ goes stale, and control resumes by itself.
 
 One source per input, judged by what the publishers send (``sources.SourceProbe``: the
 DDS publication sequence numbers tell writers apart; a writer is live while it sent within
-``sources.SOURCE_WINDOW``, 1 s): while ``state`` or ``depth_setpoint`` has more than one live
-publisher, every sample of that input is refused (nothing tells which one is right), so the
-watchdog commands the failsafe, and /diagnostics reports ERROR naming the topic and the count.
+``sources.SOURCE_WINDOW``, 1 s). ``state``: the incumbent wins, the writer live for longest
+is used and every sample of another is dropped from its message info before decoding
+(``sources.SourceTracker``: doubtful samples near a crossing of the writers' numbers are
+refused too), counted, and /diagnostics reports ERROR naming the topic and the count while
+the loop goes on. ``depth_setpoint``: while it has more than one live publisher, every
+setpoint is refused, so the watchdog commands the failsafe (ERROR as above).
 A dead endpoint still in the graph (a process killed with SIGKILL stays there about 20 s)
 blocks nothing: a restarted plant is used as soon as the dead one's window has passed. The
 graph's count is only reported (``graph_publishers`` in /diagnostics).
@@ -77,7 +80,7 @@ from sensor_msgs.msg import JointState
 
 from auv_depth_control.actuator_monitor import ActuatorSupervisor
 from auv_depth_control.autopilot import Autopilot, ERROR, OK, WARN
-from auv_depth_control.cdr import fast_callback
+from auv_depth_control.cdr import decoder, fast_callback
 from auv_depth_control.cdr_encode import fast_publish
 from auv_depth_control.exceptions import ConfigError, StartupError
 from auv_depth_control.lockstep import LockstepPairing
@@ -206,6 +209,7 @@ class DepthControllerNode(LifecycleNode):
         self._armed_mono = None   # steady time of the activation
         self._was_waiting = False   # the last step was the armed wait for the first inputs
         self._state_warn, self._sp_warn = Throttle(2.0), Throttle(2.0)
+        self._several_warn = Throttle(2.0)
         log = self.get_logger()
         self.cmd_pub = self.create_publisher(
             SternPlaneCommand, 'delta_s_cmd', CONTROL_QOS,
@@ -230,9 +234,14 @@ class DepthControllerNode(LifecycleNode):
         # Live publishers of the inputs, from the message info of these subscriptions.
         self.source_probe = SourceProbe(('state', 'depth_setpoint'), self._sources_changed)
         name = self.resolve_topic_name('state')
-        cb, raw = fast_callback(DepthPlaneState, self._on_state)
+        # Only the in-use writer's samples are decoded (sources.SourceTracker: the writer live
+        # for longest); another's are dropped from the message info and counted.
+        self.rogue_state = 0
+        self._rogue_warn = Throttle(2.0)
+        cb, raw = self._state_callback()
         ents.append(self.create_subscription(
-            DepthPlaneState, 'state', self.source_probe.callback('state', cb), CONTROL_QOS,
+            DepthPlaneState, 'state', self.source_probe.callback(
+                'state', cb, exclusive=True, refused=self._rogue_sample), CONTROL_QOS,
             raw=raw, event_callbacks=(
                 SubscriptionEventCallbacks(incompatible_qos=lambda e: log.error(
                     incompatible_qos_message(name, e, 'pub'))))))
@@ -394,12 +403,25 @@ class DepthControllerNode(LifecycleNode):
         for topic in self.sources:   # reported only: a dead endpoint stays ~20 s in the graph
             self.sources[topic] = self.count_publishers(topic)
 
+    def _rogue_sample(self):
+        """A state sample of a writer other than the one in use: dropped undecoded."""
+        self.rogue_state += 1
+        self._poll()   # a flood must not starve the timers' tasks either
+
     def _sources_changed(self, topic, n):
-        """From the source probe's thread: the count of live publishers on ``topic``."""
+        """The count of live publishers on ``topic`` changed (logged at most every 2 s while
+        a flood makes it flicker; the first change always)."""
         probe = self.source_probe
         if n > 1:
-            self.get_logger().error(f'{n} live publishers on {topic}: refusing every sample '
-                                    'until one is left')
+            if not self._several_warn.ready():
+                return
+            if topic == 'state':
+                self.get_logger().error(
+                    f'{n} live publishers on state: using the one live for longest, refusing '
+                    f'samples of the others ({self.rogue_state} so far)')
+            else:
+                self.get_logger().error(f'{n} live publishers on {topic}: refusing every '
+                                        'sample until one is left')
         elif n == 1 and probe is not None and probe.trackers[topic].writers_seen > 1:
             self.get_logger().info(f'one live publisher on {topic}')
 
@@ -413,12 +435,53 @@ class DepthControllerNode(LifecycleNode):
 
     def _several(self, topic):
         n = self.live_sources(topic)
-        return f'{n} live publishers on {topic} (one source expected)' if n > 1 else ''
+        if n < 2:
+            return ''
+        if topic == 'state':
+            return (f'{n} live publishers on state (one source expected): using the one live '
+                    f'for longest, {self.rogue_state} samples of the others refused')
+        return f'{n} live publishers on {topic} (one source expected)'
 
 
     def _poll(self):
         for task in self.periodic:
             task.poll()
+
+    def _state_callback(self):
+        """``(callback, raw)`` of the state subscription. Raw (cdr.py): the same bytes as the
+        last accepted sample (a runaway writer repeating itself) are refused before decoding,
+        as the autopilot would refuse them (a stamp not newer), except in simulation time and
+        in lockstep (a re-sent state is answered) and when the wall clock went back (the
+        autopilot's time-jump rule decides then); bytes that are no message are counted."""
+        self._raw = self._last_state_raw = None
+        self._last_state_wall = -math.inf
+        cb, raw = fast_callback(DepthPlaneState, self._on_state)
+        if not raw:
+            return cb, raw
+        dec = decoder(DepthPlaneState)
+        check = not (self.lockstep or self._use_sim_time)
+
+        def on_bytes(data):
+            if check and data == self._last_state_raw and (
+                    time.time() >= self._last_state_wall
+                    - max(self.autopilot.settings.state_time_jump, 0.0)):
+                self.autopilot.rejected_state += 1
+                self._poll()
+                if self._state_warn.ready():
+                    self.get_logger().warn('state rejected: the same sample again (duplicate)')
+                return
+            msg = dec(data)
+            if msg is None:
+                self.autopilot.rejected_state += 1
+                self._poll()
+                if self._state_warn.ready():
+                    self.get_logger().warn('state rejected: bytes that are not a '
+                                           'DepthPlaneState')
+                return
+            self._raw = data
+            self._on_state(msg)
+            self._raw = None
+        return on_bytes, True
 
     def _on_state(self, msg):
         self._poll()
@@ -431,11 +494,6 @@ class DepthControllerNode(LifecycleNode):
             return   # re-sent while we wait for its setpoint
         clock = self.get_clock().now().nanoseconds * 1e-9
         age = None if self.lockstep else clock - stamp
-        if (reason := self._several('state')):
-            self.autopilot.rejected_state += 1
-            if self._state_warn.ready():
-                self.get_logger().warn(f'state rejected: {reason}')
-            return
         jumps = self.autopilot.time_jumps
         reason = self.autopilot.on_state(stamp, msg.depth, msg.depth_rate, msg.pitch,
                                          msg.pitch_rate, time.monotonic(), age,
@@ -444,6 +502,7 @@ class DepthControllerNode(LifecycleNode):
             if self._state_warn.ready():
                 self.get_logger().warn(f'state rejected: {reason}')
             return
+        self._last_state_raw, self._last_state_wall = self._raw, clock
         if self.autopilot.time_jumps != jumps:
             self.get_logger().warn(f'time went back to {stamp:.3f} s (restarted simulation or '
                                    'clock reset): loops re-initialised, control goes on')
@@ -617,7 +676,7 @@ class DepthControllerNode(LifecycleNode):
         m.delta_s_rate_limited = o.delta_s_rate_limited
         m.failsafe_active = bool(r.failsafe)
         m.failsafe_reason = r.failsafe
-        m.rejected_state_samples = a.rejected_state
+        m.rejected_state_samples = a.rejected_state + self.rogue_state   # others' included
         m.rejected_setpoints = a.rejected_setpoint
         m.reference_depth, m.reference_depth_rate = o.reference_depth, o.reference_rate
         m.reference_depth_accel = o.reference_accel
@@ -666,7 +725,7 @@ class DepthControllerNode(LifecycleNode):
         silent = None if self._last_cmd_mono is None else time.monotonic() - self._last_cmd_mono
         several = '; '.join(filter(None, (self._several(t) for t in self.sources)))
         waiting = self.armed and self._waiting()
-        if several:
+        if several and 'depth_setpoint' in several:
             st.level, st.message = DiagnosticStatus.ERROR, f'{several}: inputs refused'
         elif r is None and self.armed and waiting:
             st.level, st.message = DiagnosticStatus.WARN, waiting
@@ -699,16 +758,21 @@ class DepthControllerNode(LifecycleNode):
                 fallback = (f'no speed in the state: scheduling on the fallback '
                             f'feedforward.speed {a.ctrl.config.feedforward_speed} m/s')
                 st.message = fallback if st.message == 'ok' else f'{st.message}; {fallback}'
+        if several and 'depth_setpoint' not in several:
+            # state: the loop goes on with the writer in use; its own status follows
+            st.level, st.message = DiagnosticStatus.ERROR, f'{several}; loop: {st.message}'
         st.values = [KeyValue(key=k, value=str(v)) for k, v in (
             ('lifecycle_state', self.lifecycle_state),
             ('mode', a.ctrl.mode), ('steps', self.steps),
-            ('rejected_state_samples', a.rejected_state),
+            ('rejected_state_samples', a.rejected_state + self.rogue_state),
             ('rejected_setpoints', a.rejected_setpoint),
             ('clamped_setpoints', a.clamped_setpoint), ('stale_events', a.stale_events),
             ('time_jumps', a.time_jumps),
             ('speed', 'none (fallback)' if self._no_speed() else
              (a.state.speed if a.state is not None else 'n/a')),
             ('graph_publishers', ', '.join(f'{t} {n}' for t, n in self.sources.items())),
+            ('live_publishers', ', '.join(f'{t} {self.live_sources(t)}' for t in self.sources)),
+            ('refused_other_writer_states', self.rogue_state),
             ('delta_s', r.delta_s if r else 'n/a'))]
         self._publish_status(st, self._actuator_status())
 
