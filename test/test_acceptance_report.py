@@ -121,3 +121,37 @@ def test_an_overlay_file_goes_on_the_vehicle_controllers_before_the_p_overrides(
     bad.write_text('depth_controller:\n  ros__parameters:\n    outer_pid.kp: -1.0\n')
     with pytest.raises(ConfigError, match='bad.yaml: outer_pid.kp'):
         ar.vehicle_overrides([str(bad)])
+
+
+def test_a_plant_file_puts_a_vehicle_of_your_own_under_every_case(tmp_path):
+    """acceptance --plant-params-file: its plant_sim block goes on every job's plant, under the
+    case's own overrides (the stated fin, noise, speed, robustness scale win), and the run is
+    on that plant; a bad file is refused with one line naming it and the parameter."""
+    veh = tmp_path / 'vehicle.yaml'
+    veh.write_text('plant_sim:\n  ros__parameters:\n    model.source: coefficients\n'
+                   '    model.M_delta_s: -10.38\n    model.U: 1.5\n    actuator.limit: 0.2\n'
+                   '    noise.depth_std: 0.5\n')
+    plant = ar.plant_overrides([str(veh)])
+    assert plant['model.M_delta_s'] == -10.38 and plant['model.source'] == 'coefficients'
+    ar._PLANT_OVERRIDES.update(plant)
+    try:
+        jobs = ar.issue9_jobs('vehicle pid', 'table1', seed=1)
+    finally:
+        ar._PLANT_OVERRIDES.clear()
+    for _, ov in jobs.values():
+        pl = ov['plant_sim']
+        assert pl['model.source'] == 'coefficients' and pl['model.U'] == 1.5
+        assert pl['actuator.limit'] == 0.4 and pl['noise.depth_std'] == 0.02
+    assert jobs['robust_step:m_delta_sx0.7'][1]['plant_sim']['model.scale.m_delta_s'] == 0.7
+    assert 'model.source' not in ar.issue9_jobs('vehicle pid', 'table1')['step10'][1][
+        'plant_sim']
+    runs = []
+    for files, ov in (jobs['step1'], ar.issue9_jobs('vehicle pid', 'table1')['step1']):
+        ov['plant_sim']['sim.duration'] = 5.0
+        runs.append(ar.run_job((files, ov)))
+    ours, base = runs
+    assert not np.array_equal(ours['depth_true'], base['depth_true'])
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('plant_sim:\n  ros__parameters:\n    model.U: -1.0\n')
+    with pytest.raises(ConfigError, match='bad.yaml: model.U'):
+        ar.plant_overrides([str(bad)])

@@ -90,10 +90,14 @@ def _case(z0, z1, duration, seed, sinusoid=False, **plant):
 # Extra controller parameters of the vehicle configuration (``acceptance -p``, for proposals);
 # set by ``report`` before the jobs are built, empty otherwise.
 _VEHICLE_OVERRIDES = {}
+# Plant parameters of a vehicle of your own (``acceptance --plant-params-file``): put on every
+# job's plant under the case's own overrides (the stated fin, noise, speed and scale win).
+_PLANT_OVERRIDES = {}
 
 
 def _job(controller, preset, case, **plant_extra):
     ov = {node: dict(v) for node, v in case.items()}
+    ov['plant_sim'] = dict(_PLANT_OVERRIDES, **ov['plant_sim'])
     ov['plant_sim']['model.preset'] = preset
     ov['plant_sim'].update(plant_extra)
     ov['depth_controller'] = {'mode': CONTROLLERS[controller][1]}
@@ -480,13 +484,16 @@ def _run_all(jobs, n_jobs, progress=True, scheduler=None):
 
 def report(seed=1, n_jobs=2, robustness=True, presets=('table1', 'paper_eq8_9', 'remus100'),
            controllers=tuple(CONTROLLERS), vehicle_overrides=None, progress=True,
-           scheduler=None):
+           scheduler=None, plant_overrides=None):
     """The markdown report and whether the vehicle default (pid) passes every criterion.
     ``vehicle_overrides``: {name: value} of depth_controller parameters put on the vehicle
-    configuration (a proposal; the report then says so)."""
+    configuration (a proposal; the report then says so). ``plant_overrides``: {name: value}
+    of plant_sim parameters put on every plant (a vehicle of your own; the report says so)."""
     t0 = time.monotonic()
     _VEHICLE_OVERRIDES.clear()
     _VEHICLE_OVERRIDES.update(vehicle_overrides or {})
+    _PLANT_OVERRIDES.clear()
+    _PLANT_OVERRIDES.update(plant_overrides or {})
     jobs = {}
     for preset in presets:
         for c in controllers:
@@ -510,6 +517,9 @@ def report(seed=1, n_jobs=2, robustness=True, presets=('table1', 'paper_eq8_9', 
              f'{len(runs)} runs in {wall:.0f} s wall ({n_jobs} process(es)); base seed {seed}. '
              + (f'**Proposal, not the shipped configuration**: the vehicle controllers run with '
                 f'{_VEHICLE_OVERRIDES}. ' if _VEHICLE_OVERRIDES else '')
+             + (f'**A vehicle of your own**: every plant runs with {_PLANT_OVERRIDES} (the '
+                'preset names below are the base the case overrides go on). '
+                if _PLANT_OVERRIDES else '')
              + 'The commands below run with `ros2 run auv_plant_sim simulate ...` or '
              '`python -m auv_plant_sim.studies.simulate ...` from the repository root.', '']
     ok_default = True
@@ -583,6 +593,15 @@ def vehicle_overrides(files=(), params=()):
     return over
 
 
+def plant_overrides(files=()):
+    """{name: value} put on every plant: the plant_sim blocks of ``files`` in order (checked
+    as the node checks its files)."""
+    over = {}
+    for path in files:
+        over.update(check_params_file(path, 'plant_sim', NODES['plant_sim']))
+    return over
+
+
 def main(argv=None):
     p = cli.ArgumentParser(prog='acceptance', description='Vehicle acceptance report '
                            '(issues 9 and 13) as markdown, from simulate runs.')
@@ -604,6 +623,10 @@ def main(argv=None):
                    metavar='FILE', help='a parameter file whose depth_controller block is put '
                    'on the vehicle configuration (e.g. the overlay `tune` wrote; repeat; -p '
                    'goes after it)')
+    p.add_argument('--plant-params-file', action='append', default=[], type=cli.input_file,
+                   metavar='FILE', help='a parameter file whose plant_sim block is put on '
+                   'every plant (a vehicle of your own: model.source: coefficients, or the '
+                   'remus.* of a variant; the cases keep their fin, noise, speed and scales)')
     cli.add_override_argument(p, 'a depth_controller parameter of the vehicle configuration, '
                               'to evaluate a proposal')
     p.add_argument('--check', action='store_true',
@@ -621,10 +644,11 @@ def main(argv=None):
         return 1 if args.check and met < total else 0
     try:
         over = vehicle_overrides(args.params_file, args.params)
+        plant = plant_overrides(args.plant_params_file)
     except ConfigError as e:
         return cli.error('acceptance', e)
     text, ok = report(args.seed, args.jobs, not args.quick, tuple(args.presets),
-                      tuple(args.controllers), over)
+                      tuple(args.controllers), over, plant_overrides=plant)
     print(text)
     if args.out:
         with open(args.out, 'w') as f:
