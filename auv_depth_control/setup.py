@@ -17,6 +17,10 @@ package_name = 'auv_depth_control'
 # os.path.isfile: a colcon --symlink-install build folder keeps links to files that were
 # moved or removed since (they dangle, and setuptools cannot copy them).
 config_files = sorted(f for f in glob('config/*.yaml') if os.path.isfile(f))
+# Per-vehicle overlays (config/vehicles/<vehicle>.yaml: only the keys that differ from
+# autopilot.yaml) go into share/auv_depth_control/config/vehicles:
+# find_config('vehicles/remus100.yaml').
+vehicle_files = sorted(f for f in glob('config/vehicles/*.yaml') if os.path.isfile(f))
 launch_files = sorted(f for f in glob('launch/*.launch.py') if os.path.isfile(f))
 if not config_files:
     raise SystemExit('auv_depth_control: no config/*.yaml in the package folder')
@@ -30,6 +34,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/launch', launch_files),
         ('share/' + package_name + '/config', config_files),
+        ('share/' + package_name + '/config/vehicles', vehicle_files),
     ],
     install_requires=['setuptools'],
     # `colcon test` runs pytest only for a package that declares it here (colcon-core reads

@@ -382,9 +382,13 @@ ENVELOPE_COLUMNS = ('overshoot, %', 'hold p2p, m', 'hold RMS rate, rad/s', 'max 
 
 
 def envelope_report(seed=101, n_jobs=1, controllers=('vehicle pid', 'vehicle fuzzy'),
-                    presets=('remus100', 'table1')):
-    """The markdown of the issue-17 envelope table and the counts (met, cases)."""
+                    presets=('remus100', 'table1'), vehicle_overrides=None):
+    """The markdown of the issue-17 envelope table and the counts (met, cases).
+    ``vehicle_overrides``: {name: value} of depth_controller parameters put on the vehicle
+    configuration (``--params-file``/``-p``: every preset's rows; the report says so)."""
     t0 = time.monotonic()
+    _VEHICLE_OVERRIDES.clear()
+    _VEHICLE_OVERRIDES.update(vehicle_overrides or {})
     jobs = {}
     for c in controllers:
         for key, job in envelope_jobs(c, presets, seed).items():
@@ -407,8 +411,11 @@ def envelope_report(seed=101, n_jobs=1, controllers=('vehicle pid', 'vehicle fuz
              f'= {lim_deg:.2f} deg over the step and the hold; heave wave 0.1 m/s amplitude, '
              'period 5, 8, 15 s, holding 10 m: true-depth peak-to-peak over the last 60 s at '
              'most 1.0x the same plant with the stern plane held at 0 (uncontrolled).', '',
-             f'{len(runs)} runs in {wall:.0f} s wall ({n_jobs} process(es)); seeds from {seed}.',
-             '']
+             f'{len(runs)} runs in {wall:.0f} s wall ({n_jobs} process(es)); seeds from {seed}.'
+             + (f' With the vehicle overrides {_VEHICLE_OVERRIDES} on the rows of every preset '
+                '(for the REMUS use its vehicle file, '
+                'auv_depth_control/config/vehicles/remus100.yaml).'
+                if _VEHICLE_OVERRIDES else ''), '']
     total = met = 0
     for c in controllers:
         rows, waves = envelope_rows({k[1:]: v for k, v in runs.items() if k[0] == c},
@@ -602,6 +609,18 @@ def plant_overrides(files=()):
     return over
 
 
+def add_vehicle_arguments(p):
+    """--params-file FILE (repeat) and -p name:=value: what ``vehicle_overrides`` reads
+    (acceptance and envelope_remus)."""
+    p.add_argument('--params-file', action='append', default=[], type=cli.input_file,
+                   metavar='FILE', help='a parameter file whose depth_controller block is put '
+                   'on the vehicle configuration (e.g. the overlay `tune` wrote, or a vehicle '
+                   'file such as auv_depth_control/config/vehicles/remus100.yaml; repeat; -p '
+                   'goes after it)')
+    cli.add_override_argument(p, 'a depth_controller parameter of the vehicle configuration, '
+                              'to evaluate a proposal')
+
+
 def main(argv=None):
     p = cli.ArgumentParser(prog='acceptance', description='Vehicle acceptance report '
                            '(issues 9 and 13) as markdown, from simulate runs.')
@@ -619,34 +638,29 @@ def main(argv=None):
                    choices=sorted(PRESETS) + ['remus100'],
                    help='plants: the linear presets of the issue-9 tables, remus100 the '
                    'issue-13 REMUS 100 rows (default: all three)')
-    p.add_argument('--params-file', action='append', default=[], type=cli.input_file,
-                   metavar='FILE', help='a parameter file whose depth_controller block is put '
-                   'on the vehicle configuration (e.g. the overlay `tune` wrote; repeat; -p '
-                   'goes after it)')
+    add_vehicle_arguments(p)
     p.add_argument('--plant-params-file', action='append', default=[], type=cli.input_file,
                    metavar='FILE', help='a parameter file whose plant_sim block is put on '
                    'every plant (a vehicle of your own: model.source: coefficients, or the '
                    'remus.* of a variant; the cases keep their fin, noise, speed and scales)')
-    cli.add_override_argument(p, 'a depth_controller parameter of the vehicle configuration, '
-                              'to evaluate a proposal')
     p.add_argument('--check', action='store_true',
                    help='exit 1 unless the vehicle default (pid) meets every target')
     p.add_argument('--envelope', action='store_true',
                    help='the issue-17 table across the envelope instead (REMUS 0.8-2.5 m/s and '
                    'table1; fin rate 0.5/0.2 rad/s; actuator.delay 0/0.08 s; waves)')
     args = p.parse_args(argv)
-    if args.envelope:
-        text, (met, total) = envelope_report(args.seed + 100, args.jobs)
-        print(text)
-        if args.out:
-            with open(args.out, 'w') as f:
-                f.write(text + '\n')
-        return 1 if args.check and met < total else 0
     try:
         over = vehicle_overrides(args.params_file, args.params)
         plant = plant_overrides(args.plant_params_file)
     except ConfigError as e:
         return cli.error('acceptance', e)
+    if args.envelope:
+        text, (met, total) = envelope_report(args.seed + 100, args.jobs, vehicle_overrides=over)
+        print(text)
+        if args.out:
+            with open(args.out, 'w') as f:
+                f.write(text + '\n')
+        return 1 if args.check and met < total else 0
     text, ok = report(args.seed, args.jobs, not args.quick, tuple(args.presets),
                       tuple(args.controllers), over, plant_overrides=plant)
     print(text)
