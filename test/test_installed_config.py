@@ -6,7 +6,8 @@ Families:
 - controller released alone: a plain (copies) and a --symlink-install (links) ``colcon build``
   of auv_depth_control only, started from an unrelated directory into a temporary build and
   install base: share/auv_depth_control/config holds autopilot.yaml (the depth_controller,
-  setpoint and nav_adapter blocks) and nothing else, no block or file of the simulator. Run
+  setpoint and nav_adapter blocks) and vehicles/ (the per-vehicle controller overlays), no
+  block or file of the simulator. Run
   from yet another directory with only that install and the messages on the path (auv_plant_sim
   neither installed nor importable), ``find_config`` answers from the install's share, the
   simulator's files are not found (FileNotFoundError naming where it looked), and the
@@ -32,6 +33,8 @@ PACKAGE_CONFIGS = {
     pkg: sorted(os.path.basename(p)
                 for p in glob.glob(os.path.join(REPO, pkg, 'config', '*.yaml')))
     for pkg in ('auv_depth_control', 'auv_plant_sim')}
+VEHICLE_FILES = sorted(os.path.basename(p) for p in glob.glob(
+    os.path.join(REPO, 'auv_depth_control', 'config', 'vehicles', '*.yaml')))
 CONTROLLER_NODES = {'depth_controller', 'setpoint', 'nav_adapter'}
 COLCON = [sys.executable, '-c', 'import sys, colcon_core.command as c; sys.exit(c.main())']
 ALONE = """
@@ -87,8 +90,8 @@ def _env_without_this_workspace(**extra):
 def test_controller_released_alone_has_its_config_and_nothing_of_the_simulator(
         tmp_path, symlink, domain_id):
     """colcon build of auv_depth_control alone from an unrelated cwd; its share/config is the
-    controller's autopilot.yaml only, found there and loaded by the nodes, without the
-    simulator."""
+    controller's autopilot.yaml (and vehicles/) only, found there and loaded by the nodes,
+    without the simulator."""
     elsewhere = tmp_path / 'elsewhere'
     elsewhere.mkdir()
     r = subprocess.run(
@@ -102,7 +105,10 @@ def test_controller_released_alone_has_its_config_and_nothing_of_the_simulator(
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     share = tmp_path / 'install' / 'auv_depth_control' / 'share' / 'auv_depth_control' / 'config'
     installed = sorted(os.listdir(share))
-    assert installed == ['autopilot.yaml'] == PACKAGE_CONFIGS['auv_depth_control'], installed
+    assert installed == ['autopilot.yaml', 'vehicles'], installed
+    assert PACKAGE_CONFIGS['auv_depth_control'] == ['autopilot.yaml']
+    # The per-vehicle overlays (depth_controller blocks only) in config/vehicles.
+    assert sorted(os.listdir(share / 'vehicles')) == VEHICLE_FILES
     f = share / 'autopilot.yaml'
     assert f.is_symlink() == symlink, f'{f}: not installed as expected'
     blocks = _blocks(f)

@@ -20,7 +20,7 @@
 #     nice -n 10 python -m auv_plant_sim.studies.envelope_remus \
 #         --params-file auv_depth_control/config/vehicles/remus100.yaml \
 #         --out docs/acceptance_envelope_remus.md
-depth_controller:
+/**/depth_controller:
   ros__parameters:
     inner_pid.schedule.enabled: true
     actuator_monitor.min_inner_scale: 0.5
