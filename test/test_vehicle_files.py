@@ -7,9 +7,10 @@ Families:
   every key in the schema, every value accepted by the node's file check and different from
   autopilot.yaml's (an overlay, not a copy), a header comment that says how to verify it;
   a copy with a value out of bounds is refused with one line naming the file and parameter.
-- the REMUS 100's file: the inner speed table on and the de-rating floored at 0.5; the
-  controller node started from autopilot.yaml + it runs the scheduled inner loop with that
-  floor (and without it, not); the studies read it (``--params-file``), a bad one refused.
+- the REMUS 100's file: the inner speed table on (and nothing else: the de-rating floor
+  min_inner_scale stays 0, measured worse at 1.5 m/s); the controller node started from
+  autopilot.yaml + it runs the scheduled inner loop (and without it, not); the studies read
+  it (``--params-file``), a bad one refused.
 - installed: this workspace's share has the vehicle files, found by
   ``find_config('vehicles/<name>')``.
 """
@@ -80,16 +81,15 @@ def _block_of(path, node):
     return _blocks(path)[node]['ros__parameters']
 
 
-def test_remus_file_switches_the_schedule_on_with_the_floor():
+def test_remus_file_switches_the_schedule_on():
     block = _block(REMUS)
-    assert block['inner_pid.schedule.enabled'] is True
-    assert block['actuator_monitor.min_inner_scale'] == 0.5
+    assert block == {'inner_pid.schedule.enabled': True}
     assert _block_of(AUTOPILOT_YAML, 'depth_controller')['inner_pid.schedule.enabled'] is False
 
 
 def test_the_node_started_with_the_remus_file_runs_the_scheduled_inner_loop(ros_context):
     for files, scheduled, floor in (((AUTOPILOT_YAML,), False, 0.0),
-                                    ((AUTOPILOT_YAML, REMUS), True, 0.5)):
+                                    ((AUTOPILOT_YAML, REMUS), True, 0.0)):
         node = DepthControllerNode(context=ros_context, cli_args=params_args(*files))
         try:
             assert node.get_parameter('inner_pid.schedule.enabled').value is scheduled
