@@ -10,11 +10,13 @@
 # with a 0.2 rad/s fin and/or an 80 ms command delay (0.06-1.7 m hold, up to 19.6 %
 # overshoot); the table's 2.5 m/s point has the lowest full-model Ms of the multiples tried
 # (2.6 against 3.4 fixed, 38 at 0.36x, unstable at 0.25x). The whole envelope (both modes,
-# 5 speeds, fin 0.5/0.2 rad/s, delay 0/0.08 s): 98 of 160 criteria against 73 with
-# autopilot.yaml alone, and no cell worse. actuator_monitor.min_inner_scale: 0.5 (the floor of
-# the de-rating) is NOT set: it fixes fuzzy at 2.5 m/s, 0.2 rad/s fin behind 80 ms (9.8 ->
-# 1.3 % overshoot) but breaks both modes at 1.5 m/s with the same fin and delay (0.16 -> 4.2 %,
-# 1.1 -> 3.2 %): 97 of 160. It is a per-vehicle file, not the default, because the same table
+# 5 speeds, fin 0.5/0.2 rad/s, delay 0/0.08 s, on main 660e1d9): 125 of 160 criteria against
+# 102 with autopilot.yaml alone, 23 cells better, none worse. actuator_monitor.min_inner_scale
+# (the floor of the de-rating, 0.5 tried) is NOT set: before h17w's observer change it broke
+# both modes at 1.5 m/s with a 0.2 rad/s fin behind 80 ms (0.16 -> 4.2 %, 1.1 -> 3.2 %); on
+# 660e1d9 it no longer does (0.17 / 1.30 %) but does not fix the one overshoot left either
+# (fuzzy, 2.5 m/s, same fin and delay: 8.5 % with it, 9.8 % without).
+# It is a per-vehicle file, not the default, because the same table
 # costs table1 (the paper's linear plant) its issue-9 robustness case at U x0.7 (0.054 m
 # peak-to-peak against 0.03 m).
 # Verify (the envelope table, every case, both modes; the result is
