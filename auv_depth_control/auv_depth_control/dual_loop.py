@@ -431,7 +431,7 @@ class DualLoopController:
             # Part g of the estimated wave heave rate: with the wave model's phase (a model of
             # the wave, not a lagging estimate) it takes 1 - g of the wave motion out
             # (observer.wave_feedforward; docs/waves.md).
-            ff = ff + c.observer.wave_feedforward * est.wave_rate / u
+            ff = ff + c.observer.wave_feedforward * est.wave_ff_rate / u
         out.feedforward_pitch = ff
         lim = c.pitch_limit
         band_ok = True if c.integral_band <= 0.0 else o.abs(e) < c.integral_band

@@ -62,6 +62,13 @@ class ObserverConfig:
     wave_damping: float = 0.5            # relative damping of the wave oscillator (band)
     wave_std: float = 0.1                # m/s, std of the wave heave velocity
     wave_feedforward: float = 0.0        # g: the loop adds g zeta_dot_hat / U to the pitch
+    # Adaptive wave model (off: the fixed one above): a band signal (the depth the pitch does
+    # not explain, 4-20 s band) gives the wave amplitude (its energy gates the wave model and
+    # the feed-forward: nothing in calm water) and its period (zero crossings, slow, 4-20 s).
+    wave_adaptive: bool = False
+    wave_gate_amplitude: float = 0.02    # m: the gate opens from this band amplitude to 2x it
+    wave_feedforward_min_speed: float = 0.0   # m/s: the ff fades to 0 from 1.25x it down to it
+    wave_feedforward_lead: float = 0.0   # s: the ff uses zeta_dot this far ahead (pitch lag)
 
     def __post_init__(self):
         for name in ('depth_noise', 'pitch_noise', 'pitch_rate_noise', 'depth_rate_noise',
@@ -75,10 +82,14 @@ class ObserverConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ConfigError(f'observer.{name}: must be finite and >= 0, got {v}')
-        for name in ('wave_period', 'wave_damping', 'wave_std'):
+        for name in ('wave_period', 'wave_damping', 'wave_std', 'wave_gate_amplitude'):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ConfigError(f'observer.{name}: must be finite and > 0, got {v}')
+        for name in ('wave_feedforward_lead', 'wave_feedforward_min_speed'):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ConfigError(f'observer.{name}: must be finite and >= 0, got {v}')
 
 
 class ObserverEstimate(NamedTuple):
@@ -90,12 +101,17 @@ class ObserverEstimate(NamedTuple):
     heave: float        # m/s, the constant heave disturbance w
     wave: float = 0.0   # m, the wave-frequency depth motion (wave model on)
     wave_rate: float = 0.0   # m/s, its rate zeta_dot (wave model on)
+    wave_ff_rate: float = 0.0   # m/s, the wave rate the feed-forward uses (adaptive: gated,
+    #                             faded with the period and predicted ahead by the lead)
 
 
 class DepthObserver:
     """``update(dt, depth, pitch, pitch_rate, speed, depth_rate=None)`` once per period."""
 
     def __init__(self, config: ObserverConfig, ops=SCALAR):
+        if config.wave_enabled and config.wave_adaptive and ops is not SCALAR:
+            raise ConfigError('observer.wave_adaptive: the adaptive wave model runs on the '
+                              'scalar filter only (not batched)')
         self.config = config
         self.ops = ops
         self.reset()
@@ -111,6 +127,19 @@ class DepthObserver:
         self._q_prev = 0.0
         self._u: Any = None
         c = self.config
+        # Adaptive wave model: kinematic depth, HP2 (25 s) and LP2 (3 s) states, energy,
+        # zero-crossing tracker, the period in use.
+        self._kin = None
+        self._hp = [0.0, 0.0]
+        self._lp = [0.0, 0.0]
+        self._energy = 0.0
+        self._t = 0.0
+        self._armed = False
+        self._t_cross = None
+        self._interval = None
+        self._periodic = False
+        self._period = c.wave_period
+        self._gate = 0.0 if c.wave_adaptive else 1.0
         # Per-step constants, computed once (the same floats as computed each step).
         self._rz = c.depth_noise ** 2
         self._rt = max(c.pitch_noise ** 2, _R_MIN)
@@ -130,6 +159,16 @@ class DepthObserver:
         return self._rz * o.maximum(self._nspeed / speed, 1.0) ** self._nexp
 
     @property
+    def wave_period_estimate(self) -> float:
+        """The wave model's period in use, s (wave_period unless wave_adaptive)."""
+        return self._period
+
+    @property
+    def wave_gate(self) -> float:
+        """The adaptive wave model's gate, 0 (calm) to 1 (1 without wave_adaptive)."""
+        return self._gate
+
+    @property
     def started(self) -> bool:
         return self._x is not None
 
@@ -146,7 +185,7 @@ class DepthObserver:
             return None
         if len(self._x) == 5:
             z, th, w, zeta, zd = self._x
-            return ObserverEstimate(z, -self._u * th + w, th, w, zeta, zd)
+            return ObserverEstimate(z, -self._u * th + w, th, w, zeta, zd, self._ff_rate(zeta, zd))
         z, th, w = self._x
         return ObserverEstimate(z, -self._u * th + w, th, w)
 
@@ -245,9 +284,9 @@ class DepthObserver:
     # -- the wave model ------------------------------------------------------------------
     def _wave_transition(self, dt):
         """Exact transition (2x2) of the wave oscillator over dt, cached per dt."""
-        if getattr(self, '_phi_dt', None) != dt:
+        if getattr(self, '_phi_dt', None) != (dt, self._period):
             c = self.config
-            w0 = 2.0 * math.pi / c.wave_period
+            w0 = 2.0 * math.pi / self._period
             a = [[0.0, 1.0], [-w0 * w0, -2.0 * c.wave_damping * w0]]
             # expm of the 2x2 by scaling and squaring of its Taylor series (no scipy import
             # on the node's path; 2x2, so exact to rounding).
@@ -263,7 +302,7 @@ class DepthObserver:
             for _ in range(k):
                 e = [[sum(e[i][r] * e[r][j] for r in range(2)) for j in range(2)]
                      for i in range(2)]
-            self._phi, self._phi_dt = e, dt
+            self._phi, self._phi_dt = e, (dt, self._period)
         return self._phi
 
     def _update_wave(self, dt, depth, pitch, pitch_rate, speed, depth_rate):
@@ -274,13 +313,16 @@ class DepthObserver:
         -U theta + w + zeta_dot."""
         o, c = self.ops, self.config
         u = o.asfloat(speed)
-        w0 = 2.0 * math.pi / c.wave_period
+        if c.wave_adaptive:
+            self._track(dt, depth, pitch, u)
+        w0 = 2.0 * math.pi / self._period
+        wstd = c.wave_std * max(self._gate, 0.02)
         if self._x is None:
             zero = o.zeros_like(depth)
             self._x = [o.asfloat(depth), o.asfloat(pitch), zero, zero, zero]
-            sz = c.wave_std / w0   # std of the wave displacement
+            sz = wstd / w0   # std of the wave displacement
             diag = (self.depth_variance(u), max(c.pitch_noise ** 2, _R_MIN),
-                    c.heave_initial_std ** 2, sz * sz, c.wave_std ** 2)
+                    c.heave_initial_std ** 2, sz * sz, wstd ** 2)
             self._p = [[diag[i] if i == j else 0.0 for j in range(5)] for i in range(5)]
             self._q_prev = o.asfloat(pitch_rate)
             self._u = u
@@ -309,7 +351,7 @@ class DepthObserver:
             pn[2][2] = pn[2][2] + c.heave_process_noise ** 2 * dt
             # White noise driving zeta_ddot so that the stationary std of zeta_dot is
             # wave_std: intensity 4 damping w0 wave_std^2.
-            pn[4][4] = pn[4][4] + 4.0 * c.wave_damping * w0 * c.wave_std ** 2 * dt
+            pn[4][4] = pn[4][4] + 4.0 * c.wave_damping * w0 * wstd ** 2 * dt
             self._p = pn
             self._u = u
             self._q_prev = o.asfloat(pitch_rate)
@@ -319,6 +361,78 @@ class DepthObserver:
             self._fuse_n((0.0, -u, 1.0, 0.0, 1.0), depth_rate,
                          max(c.depth_rate_noise ** 2, _R_MIN))
         return cast(ObserverEstimate, self.estimate())
+
+    def _track(self, dt, depth, pitch, u):
+        """The adaptive wave model's band signal b: the measured depth minus the depth the
+        pitch explains (integral of -U theta), through a second-order high-pass at 25 s (a
+        ramp, i.e. a constant heave, gives 0) and a second-order low-pass at 3 s. Its energy
+        (30 s average) gives the gate's target (0 below wave_gate_amplitude, 1 from twice it,
+        and 0 unless the motion is periodic: two successive upward zero-crossing intervals,
+        armed below -b_rms/2, within 4-20 s and agreeing within 25 %, the last under 25 s
+        ago); the gate slews to it at 0.1/s. The periodic intervals give the period: the first
+        taken whole, then averaged with weight 0.2 while the gate is open."""
+        c = self.config
+        depth, pitch, u = float(depth), float(pitch), float(u)
+        if self._kin is None:
+            self._kin = depth
+        self._kin += -u * pitch * dt
+        r = depth - self._kin
+        self._t += dt
+        wh, wl, zt = 2.0 * math.pi / 25.0, 2.0 * math.pi / 3.0, 0.7071
+        x1, x2 = self._hp
+        y = r - wh * wh * x1 - 2.0 * zt * wh * x2   # = x2', the high-passed residual
+        x2 = x2 + dt * y
+        x1 = x1 + dt * x2
+        self._hp = [x1, x2]
+        l1, l2 = self._lp
+        l2 = l2 + dt * (wl * wl * (y - l1) - 2.0 * zt * wl * l2)
+        l1 = l1 + dt * l2
+        self._lp = [l1, l2]
+        b = l1
+        self._energy += min(1.0, dt / 30.0) * (b * b - self._energy)
+        amp = math.sqrt(2.0 * self._energy)
+        if self._t >= 10.0:   # after the filters' start transient
+            if b < -0.5 * amp / 1.4142:
+                self._armed = True
+            elif b > 0.0 and self._armed:
+                self._armed = False
+                if self._t_cross is not None:
+                    t = self._t - self._t_cross
+                    last, self._interval = self._interval, t
+                    # Periodic: two successive crossing intervals in 4-20 s that agree within
+                    # 25 % (a heave change or a manoeuvre gives one transient, not a period).
+                    self._periodic = (4.0 <= t <= 20.0 and last is not None
+                                      and abs(t - last) < 0.25 * last)
+                    if self._periodic and self._gate > 0.5:
+                        self._period += 0.2 * (t - self._period)
+                    elif self._periodic and amp > c.wave_gate_amplitude:
+                        self._period = min(20.0, max(4.0, 0.5 * (t + last)))
+                self._t_cross = self._t
+            if self._t_cross is not None and self._t - self._t_cross > 25.0:
+                self._periodic = False
+        a0 = c.wave_gate_amplitude
+        target = min(1.0, max(0.0, (amp - a0) / a0)) if self._periodic else 0.0
+        # The gate moves toward its target at most 1/10 per second.
+        step = 0.1 * dt
+        self._gate = min(target, self._gate + step) if target > self._gate \
+            else max(target, self._gate - step)
+
+    def _ff_rate(self, zeta, zd):
+        """The wave rate the feed-forward uses: without wave_adaptive zeta_dot; with it, the
+        gate times a speed factor (0 at or below wave_feedforward_min_speed, 1 from 1.25x it:
+        where the fin cannot follow the wave the feed-forward only saturates it) times
+        zeta_dot predicted wave_feedforward_lead ahead on the oscillator at the estimated
+        period, cos(w tau) zeta_dot - w sin(w tau) zeta (the pitch loop's lag)."""
+        c = self.config
+        if not c.wave_adaptive:
+            return zd
+        u, umin = float(self._u), c.wave_feedforward_min_speed
+        speed = 1.0 if umin <= 0.0 else min(1.0, max(0.0, (u - umin) / (0.25 * umin)))
+        gain = self._gate * speed
+        if gain <= 0.0:
+            return 0.0
+        w0, tau = 2.0 * math.pi / self._period, c.wave_feedforward_lead
+        return gain * (math.cos(w0 * tau) * zd - w0 * math.sin(w0 * tau) * zeta)
 
     def _fuse_n(self, h, y, r):
         p, x = self._p, self._x

@@ -330,6 +330,10 @@
     observer.wave_std: 0.1
     # fraction of the estimated wave heave rate fed forward (off)
     observer.wave_feedforward: 0.0
+    observer.wave_adaptive: false
+    observer.wave_gate_amplitude: 0.02
+    observer.wave_feedforward_min_speed: 0.0
+    observer.wave_feedforward_lead: 0.0
     # state or setpoint older than this is stale, s
     watchdog.timeout: 0.5
     # command sent while data is stale, rad

@@ -175,3 +175,66 @@ def test_the_wave_feedforward_takes_part_of_the_wave_out():
         mode='pid', **WAVE, **{'observer.wave_feedforward': 0.5}), 8.0)[tail])
     assert alone > 1.0 * uncontrolled
     assert ff < 0.85 * uncontrolled
+
+
+ADAPTIVE = ObserverConfig(enabled=True, wave_enabled=True, wave_period=8.0, wave_damping=0.2,
+                          wave_adaptive=True)
+
+
+@pytest.mark.parametrize('period', [5.0, 12.0, 18.0])
+def test_the_adaptive_model_finds_the_wave_period_and_opens_its_gate(period):
+    """From its initial 8 s the adaptive wave model's period goes to the wave's (within 10 %)
+    and its gate opens under a 0.1 m/s heave wave in 2 cm depth noise."""
+    obs = DepthObserver(ADAPTIVE)
+    rng = np.random.default_rng(4)
+    w0 = 2.0 * math.pi / period
+    for k in range(int(300.0 / DT)):
+        z = 10.0 - 0.1 / w0 * math.cos(w0 * k * DT)
+        obs.update(DT, z + 0.02 * rng.standard_normal(), 0.0, 0.0, U)
+    assert obs.wave_period_estimate == pytest.approx(period, rel=0.1)
+    assert obs.wave_gate == 1.0
+
+
+@pytest.mark.parametrize('heave', [0.0, 0.05])
+def test_the_adaptive_gate_stays_shut_in_calm_water_a_constant_heave_and_a_dive(heave):
+    """Calm level flight in 2 cm noise, a constant heave (a ramp the pitch does not explain)
+    and a 10 m dive (that the pitch explains) leave the gate at 0 and the period at 8 s:
+    the wave feed-forward does nothing there."""
+    obs = DepthObserver(ADAPTIVE)
+    rng = np.random.default_rng(5)
+    gate = []
+    for k in range(int(200.0 / DT)):
+        e = obs.update(DT, 10.0 + heave * k * DT + 0.02 * rng.standard_normal(), 0.0, 0.0, U)
+        gate.append(obs.wave_gate)
+        assert e.wave_ff_rate == 0.0 or obs.wave_gate > 0.0
+    assert max(gate) == 0.0 and obs.wave_period_estimate == 8.0
+    dive = DepthObserver(ADAPTIVE)
+    period = 10.0 / (0.1 * U)
+    w = 2.0 * math.pi / period
+    for k in range(int(120.0 / DT)):
+        t = min(k * DT, period)
+        th = -0.1 * (1.0 - math.cos(w * t))
+        q = -0.1 * w * math.sin(w * t) if k * DT < period else 0.0
+        dive.update(DT, U * 0.1 * (t - math.sin(w * t) / w), th, q, U)
+        assert dive.wave_gate == 0.0
+
+
+def test_the_adaptive_wave_feedforward_with_lead_holds_below_the_uncontrolled_motion():
+    """table1 at 3 m/s (pid) under a 5 s wave, where the inner loop is too slow for the plain
+    feed-forward (about 1.7x): with the estimated period and the wave rate predicted 1.4 s
+    ahead the true depth moves less than uncontrolled; a 10 m step keeps 2 % overshoot."""
+    on = {'observer.wave_enabled': True, 'observer.wave_adaptive': True,
+          'observer.wave_damping': 0.2, 'observer.wave_feedforward': 0.5,
+          'observer.wave_feedforward_lead': 1.4}
+    tail = slice(-3000, None)
+    uncontrolled = 2.0 * 0.1 * 5.0 / (2.0 * math.pi)
+    z = _loop(default_controller_config(mode='pid', **on), 5.0, n=10000)
+    assert np.ptp(z[tail]) < 1.0 * uncontrolled
+    step = _loop(default_controller_config(mode='pid', **on), target=10.0, z0=0.0, n=5000)
+    assert (np.max(step) - 10.0) / 10.0 <= 0.02
+
+
+def test_the_adaptive_wave_model_is_scalar_only():
+    from auv_depth_control.exceptions import ConfigError
+    with pytest.raises(ConfigError, match='observer.wave_adaptive'):
+        DepthObserver(ADAPTIVE, ARRAY)

@@ -216,6 +216,17 @@ CONTROLLER_PARAMS = (
     ParamSpec('observer.wave_feedforward', 0.0, 'with the wave model: add this fraction of the '
               'estimated wave heave rate / U to the pitch feed-forward (0 = the loop ignores '
               'the wave band; 0.5 takes about half of the wave motion out)', 0.0, 1.0),
+    ParamSpec('observer.wave_adaptive', False, 'with the wave model: estimate the wave period '
+              '(4-20 s, from the depth the pitch does not explain) and gate the wave model and '
+              'the wave feed-forward by the estimated wave amplitude (nothing in calm water)'),
+    ParamSpec('observer.wave_gate_amplitude', 0.02, 'adaptive wave model: the gate opens from '
+              'this wave amplitude (fully at twice it), m', 1e-4, 10.0),
+    ParamSpec('observer.wave_feedforward_min_speed', 0.0, 'adaptive wave model: at or below '
+              'this speed no wave feed-forward (the fin cannot follow the wave: it would only '
+              'saturate), fully from 1.25x it, m/s (0 = at every speed)', 0.0, 100.0),
+    ParamSpec('observer.wave_feedforward_lead', 0.0, 'adaptive wave model: the wave '
+              "feed-forward uses the wave rate predicted this far ahead (the pitch loop's lag) "
+              'at the estimated period, s', 0.0, 10.0),
     ParamSpec('watchdog.timeout', 0.5, 'state or setpoint older than this is stale, s (at '
               'most 10 s: a longer one is no watchdog)', 0.001, 10.0),
     ParamSpec('failsafe.delta_s', 0.0, 'command sent while data is stale, rad', -1.5, 1.5),
