@@ -260,6 +260,13 @@ def _wave_activity(p, put):
     names = [k for k in p if k.startswith('observer.wave') and k != 'observer.wave_enabled']
     if not p['observer.wave_enabled']:
         put(names, 'inactive', 'observer.wave_enabled is false')
+        return
+    adaptive = [k for k in ('observer.wave_gate_amplitude', 'observer.wave_feedforward_min_speed',
+                            'observer.wave_feedforward_lead') if k in p]
+    if not p.get('observer.wave_adaptive', False):
+        put(adaptive, 'inactive', 'observer.wave_adaptive is false')
+    elif p.get('observer.wave_feedforward', 0.0) <= 0.0:
+        put(adaptive[1:], 'inactive', 'observer.wave_feedforward is 0')
 
 
 def inactive_parameters(p):
