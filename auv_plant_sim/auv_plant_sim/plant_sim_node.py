@@ -22,7 +22,10 @@ held for it), so the run goes on.
   arrives within ``sim.lockstep_timeout`` (wall s) it re-sends /clock and the state, up to
   three times (for ever before the first answer), then steps with the last command held (a
   dead controller does not stop the world). It starts once ``sim.wait_for_subscribers``
-  subscribers take the state, a controller publishes delta_s_cmd and someone takes /clock.
+  subscribers take the state, a controller publishes delta_s_cmd, someone takes /clock and
+  every state and /clock subscription in the graph is matched (for at most the lockstep
+  timeout), so each reader gets t_0 once. Before the first answer t_0 is offered again at
+  once to a reader that matched after it was sent, else only after the lockstep timeout.
 - Lossless recording in sim-time mode: the plant waits for the lockstep participants named in
   ``sim.recorders`` (recorders, test probes; ``compose`` adds its own recorder). Each publishes
   on ``recorder_progress`` (std_msgs/Header: its node name, the last instant it holds every
@@ -166,6 +169,8 @@ class PlantSimNode(Node):
                                      CONTROL_QOS)
             self._sent_wall = time.monotonic()
             self._resends = 0
+            self._offered_to = (0, 0)   # matched (state, /clock) readers when t_0 was sent
+            self._graph_wait = None     # wall time the start began waiting for graph matches
             self._wait_for = p['sim.wait_for_subscribers']
             self.started = False
             self.create_timer(0.01, self._lockstep_watch)
@@ -349,6 +354,22 @@ class PlantSimNode(Node):
             self._next_stall_warn = self._deferred + 1.0
         return False
 
+    def _readers(self):
+        """The matched state and /clock readers (re-offer t_0 when either grew)."""
+        return (self.state_pub.get_subscription_count(), self.clock_pub.get_subscription_count())
+
+    def _graph_matched(self):
+        """Start condition: every state and /clock subscription in the graph is matched, so
+        t_0 is sent once to all of them. A reader that never matches (incompatible QoS) holds
+        the start for at most ``sim.lockstep_timeout`` after the other conditions hold."""
+        if self.state_pub.get_subscription_count() >= self.count_subscribers(
+                self.state_pub.topic_name) and self.clock_pub.get_subscription_count() >= \
+                self.count_subscribers('/clock'):
+            return True
+        if self._graph_wait is None:
+            self._graph_wait = time.monotonic()
+        return time.monotonic() - self._graph_wait >= self.lockstep_timeout
+
     def _on_command(self, msg):
         self.commands_received += 1
         if not (math.isfinite(msg.delta_s) and abs(msg.delta_s) <= MECHANICAL_RANGE):
@@ -378,12 +399,13 @@ class PlantSimNode(Node):
                     self.state_pub.get_subscription_count() >= self._wait_for
                     and self.count_publishers('delta_s_cmd') >= 1
                     and self.clock_pub.get_subscription_count() >= self.clock_readers
-                    and self._participants_matched()):
+                    and self._participants_matched() and self._graph_matched()):
                 self.started = True
                 self._deferred = None
                 self._start_wall = time.monotonic()
                 self._publish()
                 self._sent_wall = time.monotonic()
+                self._offered_to = self._readers()
             elif self._deferred is not None:
                 self._watch_stall('start', 0)
             return
@@ -397,10 +419,21 @@ class PlantSimNode(Node):
         if self._deferred is not None:
             self._advance()   # still waiting for a participant
             return
-        # Before the first answer, offer t_0 again every 0.1 s (a setpoint or /clock subscriber
-        # may still be matching); after it, wait the full lockstep timeout.
-        wait = self.lockstep_timeout if self.commands_received else min(0.1, self.lockstep_timeout)
-        if time.monotonic() - self._sent_wall < wait:
+        # Before the first answer, offer t_0 again at once when a state or /clock reader
+        # matched since it was sent (it has not got t_0: the publishers are volatile); the
+        # readers matched before have it (reliable, history 100), and a re-send would be a
+        # second sample of t_0 in their recordings. A slow first answer (a loaded machine) is
+        # no reason to re-send: that waits the lockstep timeout, as at every other instant.
+        if not self.commands_received:
+            now = self._readers()
+            grew = any(n > o for n, o in zip(now, self._offered_to))
+            # A reader that left lowers the mark, so one that takes its place is offered t_0.
+            self._offered_to = now if grew else tuple(map(min, now, self._offered_to))
+            if grew:
+                self._sent_wall = time.monotonic()
+                self._publish()
+                return
+        if time.monotonic() - self._sent_wall < self.lockstep_timeout:
             return
         if self._resends < 3 or self.commands_received == 0:
             # Before the first answer the loop is not up: keep offering t_0, never step.
