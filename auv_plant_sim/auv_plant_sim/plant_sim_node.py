@@ -169,6 +169,7 @@ class PlantSimNode(Node):
                                      CONTROL_QOS)
             self._sent_wall = time.monotonic()
             self._resends = 0
+            self._timed_out_once = False   # the lockstep timeout seen once, not acted on
             self._offered_to = (0, 0)   # matched (state, /clock) readers when t_0 was sent
             self._graph_wait = None     # wall time the start began waiting for graph matches
             self._wait_for = p['sim.wait_for_subscribers']
@@ -434,7 +435,15 @@ class PlantSimNode(Node):
                 self._publish()
                 return
         if time.monotonic() - self._sent_wall < self.lockstep_timeout:
+            self._timed_out_once = False
             return
+        if not self._timed_out_once:
+            # The executor takes the ready timers before the ready subscriptions: after a
+            # stall of the process the answer may be waiting behind this timer. Look again on
+            # the next tick, after it had its turn, before taking it for a lost answer.
+            self._timed_out_once = True
+            return
+        self._timed_out_once = False
         if self._resends < 3 or self.commands_received == 0:
             # Before the first answer the loop is not up: keep offering t_0, never step.
             self._resends += 1
