@@ -24,6 +24,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from ros_helpers import AUTOPILOT_YAML, LOCKSTEP_YAML, next_domain_id, params_args, wait_for
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.typesys import get_typestore, Stores
@@ -35,6 +36,7 @@ from auv_depth_control.bag.replay import main as replay_main
 from auv_depth_control.bag.storage import open_reader
 from auv_depth_control.controller_node import DepthControllerNode
 from auv_depth_control.setpoint_node import SetpointNode
+from auv_interfaces.msg import DepthPlaneState
 from auv_plant_sim.plant_sim_node import PlantSimNode
 
 DURATION = 20.0
@@ -62,7 +64,11 @@ def _count_publications(node, counts, stamps):
         def publish(msg, _orig=pub.publish, _topic=topic):
             counts[_topic] += 1
             if _topic == '/state':
-                stamps.add((msg.header.stamp.sec, msg.header.stamp.nanosec))
+                # The plant publishes its state as CDR bytes (cdr_encode) unless
+                # AUV_FAST_CDR=0: read the stamp the way a subscriber would.
+                state = (deserialize_message(bytes(msg), DepthPlaneState)
+                         if isinstance(msg, (bytes, bytearray, memoryview)) else msg)
+                stamps.add((state.header.stamp.sec, state.header.stamp.nanosec))
             _orig(msg)
         pub.publish = publish
 
