@@ -41,14 +41,31 @@ def ros_env(domain_id):
                 ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
 
 
+# The ros2cli commands whose verbs take ``--no-daemon`` (ros2cli.node.strategy). Without it the
+# first call in a domain spawns a ``ros2 daemon`` that outlives the suite by up to 2 hours, one
+# per test domain; with it each call discovers the graph itself (0.5 s of spinning).
+DAEMONLESS = ('lifecycle', 'node', 'topic', 'service', 'param', 'action')
+NOT_FOUND = 'Node not found'
+
+
 def ros2(args, env, timeout=60.0):
-    """Run ``ros2 ARGS``: (exit status, stdout + stderr)."""
-    try:
-        r = subprocess.run(['ros2', *args], env=env, capture_output=True, text=True,
-                           timeout=timeout)
-    except subprocess.TimeoutExpired as e:
-        return None, f'timed out after {timeout} s: {e.stdout or ""}{e.stderr or ""}'
-    return r.returncode, r.stdout + r.stderr
+    """Run ``ros2 ARGS``: (exit status, stdout + stderr). The commands of ``DAEMONLESS`` run
+    with ``--no-daemon``; while one answers only 'Node not found' (its own discovery has not
+    seen the node yet, and it did nothing) it is run again, until ``timeout`` s."""
+    args = list(args)
+    if args and args[0] in DAEMONLESS and '--no-daemon' not in args:
+        args.append('--no-daemon')
+    deadline = time.monotonic() + timeout
+    while True:
+        left = deadline - time.monotonic()
+        try:
+            r = subprocess.run(['ros2', *args], env=env, capture_output=True, text=True,
+                               timeout=max(1.0, left))
+        except subprocess.TimeoutExpired as e:
+            return None, f'timed out after {timeout} s: {e.stdout or ""}{e.stderr or ""}'
+        out = r.stdout + r.stderr
+        if out.strip() != NOT_FOUND or deadline - time.monotonic() < 1.0:
+            return r.returncode, out
 
 
 def ros2_until(args, env, accept, timeout=90.0):
