@@ -43,7 +43,8 @@ unset PYTHONDONTWRITEBYTECODE
 export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1} OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} \
   MKL_NUM_THREADS=${MKL_NUM_THREADS:-1}
 
-workers=${AUV_TEST_WORKERS:-$(nproc)}
+# The CPUs this process may use (nproc would answer OMP_NUM_THREADS, set to 1 just above).
+workers=${AUV_TEST_WORKERS:-$(python3 -c 'import os; print(len(os.sched_getaffinity(0)))')}
 xdist=()
 if [ "$workers" -gt 0 ]; then xdist=(-n "$workers" --dist worksteal); fi
 
