@@ -196,9 +196,9 @@
     # below this forward speed the depth noise the filter assumes grows as depth_noise (speed /
     # U)^depth_noise_exponent (the outer gain grows as 1/U: less fin activity at low speed), m/s (0
     # = off)
-    observer.depth_noise_speed: 3.0
+    observer.depth_noise_speed: 2.0
     # exponent of that schedule
-    observer.depth_noise_exponent: 1.25
+    observer.depth_noise_exponent: 1.8
     # wave filtering: a wave oscillator in the filter takes the wave-frequency depth motion out of
     # the depth and rate the loops use (they neither chase nor amplify waves)
     observer.wave_enabled: false

@@ -60,7 +60,7 @@ _HOLD = dict(speeds=[0.5, 0.6, 0.8, 1.0, 1.5],
              pitch=[0.1571, 0.2273, 0.4121, 0.6763, 1.5])
 # Observer depth noise over speed (issue 17, low-speed fin activity): the filter trusts the
 # depth less below the design speed, as (3 / U)^1.25 (docs/waves.md).
-_NOISE_SCHEDULE = dict(speed=3.0, exponent=1.25)
+_NOISE_SCHEDULE = dict(speed=2.0, exponent=1.8)
 # In force only with ``inner_pid.schedule.enabled`` (and speed_scheduling): a ROS parameter
 # cannot hold an empty list (rcl types an empty array as bytes), so "no schedule" is a flag,
 # not an empty table.
