@@ -37,7 +37,7 @@ def map_cases(fn, cases, scheduler=None, workers=None, chunksize=1):
     workers = max(1, workers or os.cpu_count() or 1)
     if workers == 1 or len(cases) <= 1:
         return [fn(c) for c in cases]
-    with multiprocessing.get_context('fork').Pool(min(workers, len(cases))) as pool:
+    with multiprocessing.get_context('forkserver').Pool(min(workers, len(cases))) as pool:
         return pool.map(fn, cases, chunksize)
 
 

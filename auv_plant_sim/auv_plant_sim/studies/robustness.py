@@ -345,7 +345,7 @@ def run_study(files=None, n=1000, duration=120.0, seed=0, ranges=None, fixed=Non
     elif workers == 1:
         results = [done(_work(j), j) for j in jobs]
     else:
-        ctx = multiprocessing.get_context('fork')
+        ctx = multiprocessing.get_context('forkserver')   # no fork of a threaded process
         with ctx.Pool(workers) as pool:
             results = [done(r, j) for r, j in zip(pool.imap(_work, jobs), jobs)]
     wall = time.perf_counter() - t0

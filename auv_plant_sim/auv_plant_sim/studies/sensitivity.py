@@ -168,7 +168,7 @@ def _run_jobs(cases, exact, workers):
              [exact[i] for i in range(p, len(cases), parts)]) for p in range(parts)]
     prepare_tables([c for c, e in zip(cases, exact) if not e])   # before the workers fork
     if parts > 1:
-        with multiprocessing.get_context('fork').Pool(parts) as pool:
+        with multiprocessing.get_context('forkserver').Pool(parts) as pool:
             results = pool.map(_metrics_job, jobs)
     else:
         results = [_metrics_job(j) for j in jobs]
