@@ -28,7 +28,7 @@ import os
 import struct
 import sys
 
-__all__ = ['decoder', 'fast_callback']
+__all__ = ['decoder', 'fast_callback', 'field_layout']
 
 # CDR primitive: rosidl type name -> (struct format character, size)
 _PRIM = {'double': ('d', 8), 'float': ('f', 4), 'boolean': ('?', 1), 'int8': ('b', 1),
@@ -47,6 +47,29 @@ class _Unsupported(Exception):
 
 def _nested_class(t):
     return getattr(importlib.import_module('.'.join(t.namespaces)), t.name)
+
+
+def field_layout(cls):
+    """The fields of the message class ``cls`` in wire order, as the encoder and the decoder
+    walk them: a list ``[(field, struct format, size), ...]`` for each run of consecutive
+    primitives of one size (one ``struct`` call, aligned once), a ``(field, rosidl type)``
+    pair for every other field."""
+    from rosidl_parser import definition as d
+    run = []
+    for field, t in zip(cls.get_fields_and_field_types(), cls.SLOT_TYPES):
+        if isinstance(t, d.BasicType) and t.typename in _PRIM:
+            fmt, size = _PRIM[t.typename]
+            if run and run[0][2] != size:
+                yield run
+                run = []
+            run.append((field, fmt, size))
+            continue
+        if run:
+            yield run
+            run = []
+        yield field, t
+    if run:
+        yield run
 
 
 class _Builder:
@@ -78,28 +101,17 @@ class _Builder:
         module = sys.modules[cls.__module__]
         self.ns[cname + '_cf'] = getattr(module, 'ros_python_check_fields', '') == '1'
         body = [f'm = _new({cname})', f'm._check_fields = {cname}_cf']
-        group = []   # consecutive primitives of one size: one unpack
-
-        def flush():
-            if not group:
-                return
-            size = group[0][2]
-            if size > 1:
-                body.append(f'o = (o + {size - 1}) & -{size}')
-            fmt = ''.join(g[1] for g in group)
-            targets = ', '.join(f'm._{g[0]}' for g in group) + (',' if len(group) == 1 else '')
-            body.append(f'{targets} = {self.unpack(fmt)}(b, o + {_HEADER})')
-            body.append(f'o += {size * len(group)}')
-            group.clear()
-
-        for field, t in zip(cls.get_fields_and_field_types(), cls.SLOT_TYPES):
-            if isinstance(t, d.BasicType) and t.typename in _PRIM:
-                fmt, size = _PRIM[t.typename]
-                if group and group[0][2] != size:
-                    flush()
-                group.append((field, fmt, size))
+        for item in field_layout(cls):
+            if isinstance(item, list):   # consecutive primitives of one size: one unpack
+                size = item[0][2]
+                if size > 1:
+                    body.append(f'o = (o + {size - 1}) & -{size}')
+                fmt = ''.join(g[1] for g in item)
+                targets = ', '.join(f'm._{g[0]}' for g in item) + (',' if len(item) == 1 else '')
+                body.append(f'{targets} = {self.unpack(fmt)}(b, o + {_HEADER})')
+                body.append(f'o += {size * len(item)}')
                 continue
-            flush()
+            field, t = item
             if isinstance(t, d.AbstractString) and not isinstance(t, d.AbstractWString):
                 body += self._string(f'm._{field}')
             elif isinstance(t, d.NamespacedType):
@@ -108,7 +120,6 @@ class _Builder:
                 body += self._sequence(f'm._{field}', t.value_type, d)
             else:
                 raise _Unsupported(f'{cls.__name__}.{field}: {t}')
-        flush()
         body.append('return m, o')
         self.src.append(f'def {name}(b, o):\n' + ''.join(f'    {x}\n' for x in body))
         return name

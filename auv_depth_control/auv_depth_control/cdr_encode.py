@@ -24,7 +24,7 @@ import os
 import struct
 import sys
 
-from auv_depth_control.cdr import _nested_class, _PRIM
+from auv_depth_control.cdr import _nested_class, _PRIM, field_layout
 
 __all__ = ['encoder', 'fast_publish']
 
@@ -66,26 +66,15 @@ class _Builder:
         name = f'_enc{len(self.funcs)}'
         self.funcs[cls] = name
         body = ['a = p.append']
-        group = []   # consecutive primitives of one size: one pack
-
-        def flush():
-            if not group:
-                return
-            size = group[0][2]
-            body.extend(self._align(size))
-            fmt = ''.join(g[1] for g in group)
-            body.append(f'a({self.pack(fmt)}({", ".join(f"m._{g[0]}" for g in group)}))')
-            body.append(f'o += {size * len(group)}')
-            group.clear()
-
-        for field, t in zip(cls.get_fields_and_field_types(), cls.SLOT_TYPES):
-            if isinstance(t, d.BasicType) and t.typename in _PRIM:
-                fmt, size = _PRIM[t.typename]
-                if group and group[0][2] != size:
-                    flush()
-                group.append((field, fmt, size))
+        for item in field_layout(cls):
+            if isinstance(item, list):   # consecutive primitives of one size: one pack
+                size = item[0][2]
+                body.extend(self._align(size))
+                fmt = ''.join(g[1] for g in item)
+                body.append(f'a({self.pack(fmt)}({", ".join(f"m._{g[0]}" for g in item)}))')
+                body.append(f'o += {size * len(item)}')
                 continue
-            flush()
+            field, t = item
             if type(t) is d.UnboundedString:
                 body += self._string(f'm._{field}')
             elif isinstance(t, d.NamespacedType):
@@ -94,7 +83,6 @@ class _Builder:
                 body += self._sequence(f'm._{field}', t.value_type, d)
             else:
                 raise _Unsupported(f'{cls.__name__}.{field}: {t}')
-        flush()
         body.append('return o')
         self.src.append(f'def {name}(m, p, o):\n' + ''.join(f'    {x}\n' for x in body))
         return name
