@@ -59,7 +59,8 @@ _GUARD = dict(time=1.5, gain=2.0)
 _HOLD = dict(speeds=[0.5, 0.6, 0.8, 1.0, 1.5],
              pitch=[0.1571, 0.2273, 0.4121, 0.6763, 1.5])
 # Observer depth noise over speed (issue 17, low-speed fin activity): the filter trusts the
-# depth less below the design speed, as (3 / U)^1.25 (docs/waves.md).
+# depth less below the design speed, as (2 / U)^1.8 (docs/waves.md; first 3 m/s and 1.25,
+# changed in 4ee7cc0).
 _NOISE_SCHEDULE = dict(speed=2.0, exponent=1.8)
 # In force only with ``inner_pid.schedule.enabled`` (and speed_scheduling): a ROS parameter
 # cannot hold an empty list (rcl types an empty array as bytes), so "no schedule" is a flag,
