@@ -41,7 +41,8 @@ from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.model import PlantModel
 from auv_depth_control.pid import PidGains
 
-__all__ = ['Actuator', 'Targets', 'LinearPoint', 'PointDesign', 'TuneResult', 'tune_family',
+__all__ = ['Actuator', 'Criteria', 'Targets', 'FinLoopPlant', 'OuterPath',
+           'fin_loop_margins', 'LinearPoint', 'PointDesign', 'TuneResult', 'tune_family',
            'overlay', 'load_family', 'main']
 
 # The outer loop's frequency grid.
@@ -180,11 +181,59 @@ class LinearPoint:
 
     def responses(self, w):
         """theta/delta_s and z/delta_s on the grid w (complex arrays)."""
-        s = 1j * w
+        return self.responses_at(1j * np.asarray(w, float))
+
+    def responses_at(self, s):
+        """theta/delta_s and z/delta_s at the complex points s."""
+        s = np.asarray(s, complex)
         n = len(self.b)
         m = s[:, None, None] * np.eye(n)[None] - self.a[None]
-        x = np.linalg.solve(m, np.broadcast_to(self.b, (len(w), n))[..., None])[..., 0]
+        x = np.linalg.solve(m, np.broadcast_to(self.b, (len(s), n))[..., None])[..., 0]
         return x[:, -1], (x @ self.depth_row) / s
+
+
+@dataclass(frozen=True)
+class OuterPath:
+    """The depth loop as the fin sees it at one speed point: the outer PD+I ``gains`` (on
+    the depth, derivative unfiltered as design_outer takes it) and the speed schedule's
+    factor ``ratio`` = U_design / U on its output (the pitch reference)."""
+
+    gains: PidGains
+    ratio: float
+
+    def fr(self, s):
+        g = self.gains
+        return self.ratio * (g.kp + g.ki / s + g.kd * s)
+
+
+@dataclass(frozen=True)
+class FinLoopPlant:
+    """The vehicle as the inner PID ``shape`` sees it with the depth loop closed: the loop
+    broken at the fin command, both loops closed, is L = -C A e^(-s d) G_eff with
+    G_eff = theta/delta_s - outer(s) (C_ref / C) z/delta_s (the pitch reference reaches
+    the fin through C_ref = kp + ki / s: the inner derivative acts on the measured pitch
+    rate), so that design.inner_margins (Nyquist with the open-loop unstable poles of the
+    full heave-pitch form, margins at every crossover) judges the loop the vehicle closes.
+    C_ref / C does not depend on kp: one G_eff serves every loop gain of a shape."""
+
+    point: 'LinearPoint'
+    outer: OuterPath
+    shape: PidGains
+
+    def response(self, s):
+        s = np.asarray(s, complex)
+        g_th, g_z = self.point.responses_at(s)
+        g = self.shape
+        if g.derivative_on == 'error':
+            ratio = 1.0
+        else:
+            ratio = _pid_fr(replace(g, kd=0.0), s) / _pid_fr(g, s)
+        return g_th - self.outer.fr(s) * ratio * g_z
+
+    def unstable_poles(self, eps=0.0):
+        # The outer PD+I's integrator sits at s = 0, inside the shifted contour; C's zeros
+        # (the poles of C_ref / C) are in the left half-plane for positive gains.
+        return int(np.sum(np.linalg.eigvals(self.point.a).real > eps))
 
 
 def _pid_fr(g, s):
@@ -278,6 +327,13 @@ def grid_inner(plant, act: Actuator, tg: Targets, dt=0.02, tf=0.05, k_range=(0.0
                                                      name='inner_pid')))
     out.sort(key=lambda c: -c[0])
     return out
+
+
+def fin_loop_margins(pt: 'LinearPoint', g: PidGains, outer: OuterPath, act: Actuator,
+                     dt=0.02):
+    """design.InnerMargins of the loop broken at the fin with both loops closed on the full
+    identified form (FinLoopPlant; small signal: no describing function)."""
+    return inner_margins(FinLoopPlant(pt, outer, g), g, act.time_constant, dt, act.latency)
 
 
 def design_inner_at(pt: LinearPoint, act: Actuator, tg: Targets, dt=0.02, rel=0.2, seed=1):
@@ -386,21 +442,55 @@ def design_outer(points, design_index, act, tg, dt=0.02, max_crossover=math.inf,
 
 @dataclass(frozen=True)
 class StepCheck:
-    """A 10 m depth step on the identified model (the fitted dynamics with their cross-flow
-    drag, the stated actuator: limit, rate limit, lag, latency; depth noise), the controller
-    of the overlay closing the loop: what the linear margins cannot see (rate saturation on a
-    vehicle whose heave-pitch is open-loop unstable)."""
+    """Steps on the identified model (the fitted dynamics with their cross-flow drag, the
+    stated actuator: limit, rate limit, lag, latency), the controller of the overlay closing
+    the loop: what the linear margins cannot see (rate saturation on a vehicle whose
+    heave-pitch is open-loop unstable). A 10 m step (overshoot, limit cycle), a 1 m step
+    (overshoot: a weak-fin vehicle met the 10 m step and overshot 1 m by 4.8 %) and the
+    issue-9 heave disturbance (0.1 m/s from a hold: the peak deviation), each acceptance's
+    target."""
 
-    overshoot: float       # %, of the true depth over the step
+    overshoot: float       # %, of the true depth over the 10 m step
     hold_p2p: float        # m, true depth peak-to-peak over the last 40 s (limit cycle)
     max_pitch: float       # rad
+    overshoot_1m: float = math.nan   # %, over the 1 m step (nan: not run)
+    heave_peak: float = math.nan     # m, largest |depth - hold| after a 0.1 m/s heave starts
 
-    def met(self, overshoot=2.0, p2p=0.03) -> bool:
+    def met_10m(self, overshoot=2.0, p2p=0.03) -> bool:
         return bool(math.isfinite(self.overshoot) and self.overshoot <= overshoot
                     and self.hold_p2p <= p2p)
 
+    def met(self, criteria: 'Criteria') -> bool:
+        """The 10 m step's targets, and the 1 m step's and the heave peak's where
+        ``criteria`` sets them (inf: not checked)."""
+        c = criteria
+        return bool(self.met_10m(c.overshoot, c.p2p)
+                    and (math.isinf(c.overshoot_1m) or self.overshoot_1m <= c.overshoot_1m)
+                    and (math.isinf(c.heave_peak) or self.heave_peak <= c.heave_peak))
 
-def _identified_run(pt, values, act, noise, duration, step, seed, with_fin=False):
+
+@dataclass(frozen=True)
+class Criteria:
+    """The nonlinear check's targets (acceptance's): ``issue9`` (the default) also the 1 m
+    step's overshoot and the heave disturbance's peak; ``issue13`` (the REMUS table: no 1 m
+    step, the heave peak reported without a target) the 10 m step only."""
+
+    overshoot: float = 2.0       # %, 10 m step
+    p2p: float = 0.03            # m, the hold after it
+    overshoot_1m: float = 2.0    # %, 1 m step; inf: not run
+    heave_peak: float = 0.2      # m; inf: not run
+
+    @classmethod
+    def named(cls, name):
+        if name == 'issue9':
+            return cls()
+        if name == 'issue13':
+            return cls(overshoot_1m=math.inf, heave_peak=math.inf)
+        raise ConfigError(f'tune: --criteria: must be issue9 or issue13, got {name!r}')
+
+
+def _identified_run(pt, values, act, noise, duration, step, seed, with_fin=False,
+                    disturbance=None):
     """The ``identified_step`` entry point (auv_plant_sim) on ``pt`` with ``values``."""
     from importlib.metadata import entry_points
     found = [e for e in entry_points(group=VEHICLE_MODELS) if e.name == 'identified_step']
@@ -410,6 +500,8 @@ def _identified_run(pt, values, act, noise, duration, step, seed, with_fin=False
     from auv_depth_control.parameters.controller import CONTROLLER_PARAMS
     names = {sp.name for sp in CONTROLLER_PARAMS}
     extra = {'with_fin': True} if with_fin else {}
+    if disturbance:
+        extra['disturbance'] = dict(disturbance)
     return found[0].load()(
         pt.a, pt.b, pt.depth_row, pt.speed, pt.drag or (0.0, 0.0, 0.0, 0.0),
         {k: v for k, v in values.items() if k in names},
@@ -429,21 +521,49 @@ def hold_fin_rate(pt: LinearPoint, values: dict, act: Actuator, noise: float,
     return float(np.sqrt(np.mean(rate * rate))) if len(rate) else math.nan
 
 
+def _overshoot(t, z, step):
+    z = np.asarray(z, float)
+    if not np.all(np.isfinite(z)):
+        return math.inf, math.inf
+    tail = z[np.asarray(t) >= float(t[-1]) - 40.0]
+    return (float(100.0 * max(0.0, z.max() - (float(z[0]) + step)) / step),
+            float(tail.max() - tail.min()))
+
+
+# The heave case of the check: acceptance's 0.1 m/s constant heave, here from 20 s of a hold.
+HEAVE_RATE, HEAVE_START = 0.1, 20.0
+
+
 def step_check(pt: LinearPoint, values: dict, act: Actuator, dt=0.02, noise=0.02,
-               duration=120.0, step=10.0, seed=7) -> StepCheck:
+               duration=120.0, step=10.0, seed=7, criteria=None) -> StepCheck:
     """Run the controller parameters ``values`` on ``pt`` (module docstring of StepCheck),
     through the simulator's closed loop of the nodes: the ``identified_step`` entry point of
     the ``design.VEHICLE_MODELS`` group (auv_plant_sim's ``studies.simulate``), so that the
     check steps the one plant and the one controller the nodes run. ImportError without it
-    (a vehicle-only install: ``refine_nonlinear`` then says the check did not run)."""
+    (a vehicle-only install: ``refine_nonlinear`` then says the check did not run).
+    ``criteria`` (Criteria, default issue9): the 1 m step and the heave run only where it
+    sets their targets and the 10 m step meets its own (a miss is a miss either way)."""
+    criteria = Criteria() if criteria is None else criteria
     t, z, theta = _identified_run(pt, values, act, noise, duration, step, seed)
-    z = np.asarray(z, float)
-    if not np.all(np.isfinite(z)):
-        return StepCheck(math.inf, math.inf, math.inf)
-    z0 = float(z[0])
-    tail = z[np.asarray(t) >= float(t[-1]) - 40.0]
-    return StepCheck(float(100.0 * max(0.0, z.max() - (z0 + step)) / step),
-                     float(tail.max() - tail.min()), float(np.max(np.abs(theta))))
+    os10, p2p = _overshoot(t, z, step)
+    if not math.isfinite(os10):
+        return StepCheck(math.inf, math.inf, math.inf, math.inf, math.inf)
+    out = StepCheck(os10, p2p, float(np.max(np.abs(theta))))
+    if not out.met_10m(criteria.overshoot, criteria.p2p):
+        return out
+    if not math.isinf(criteria.overshoot_1m):
+        t1, z1, _ = _identified_run(pt, values, act, noise, 60.0, 1.0, seed + 1)
+        out = replace(out, overshoot_1m=_overshoot(t1, z1, 1.0)[0])
+    if not math.isinf(criteria.heave_peak):
+        th, zh, _ = _identified_run(
+            pt, values, act, noise, 80.0, 0.0, seed + 2,
+            disturbance={'disturbance.heave_rate': HEAVE_RATE,
+                         'disturbance.heave_rate_start': HEAVE_START})
+        th, zh = np.asarray(th, float), np.asarray(zh, float)
+        after = th >= HEAVE_START
+        out = replace(out, heave_peak=float(np.max(np.abs(zh[after] - zh[0])))
+                      if np.all(np.isfinite(zh)) and after.any() else math.inf)
+    return out
 
 
 # Where the hold's fin rate misses its target: that point's inner kp bounded by
@@ -550,43 +670,71 @@ def overlay(result: TuneResult, supported: set, mode='pid') -> tuple[dict, list[
     return p, notes
 
 
-def refine_nonlinear(result: TuneResult, values: dict, progress=None, noise=0.02):
+def _factor_order(result: TuneResult, pt: PointDesign):
+    """The gain factors to try at ``pt``, with the loop broken at the fin and both loops
+    closed on the full form (fin_loop_margins) at each: for a heave-pitch fit, the stable
+    ones by their maximum sensitivity, then the rest as GAIN_FACTORS lists them (the
+    pitch-only margins rank them the wrong way: on the REMUS at 1.5 m/s x1.5 has the better
+    pitch-only PM and Ms 10.6 on this loop, x2 has Ms 3.4); for a pitch fit, GAIN_FACTORS
+    in order (the design's own gains first). Returns [(factor, gains, fin-loop margins)]."""
+    act = result.actuator
+    outer = OuterPath(result.outer, result.design_speed / pt.speed)
+    rows = []
+    for c in GAIN_FACTORS:
+        g = replace(pt.inner, kp=c * pt.inner.kp, ki=c * pt.inner.ki, kd=c * pt.inner.kd)
+        rows.append((c, g, fin_loop_margins(pt.linear, g, outer, act, result.dt)))
+    if len(pt.linear.b) == 3:
+        rows.sort(key=lambda r: (not r[2].stable, r[2].ms if r[2].stable else 0.0))
+    return rows
+
+
+def refine_nonlinear(result: TuneResult, values: dict, progress=None, noise=0.02,
+                     criteria=None):
     """The nonlinear check of every speed point (``step_check`` on the identified model with
-    the overlay ``values`` over the controller's defaults), and where it misses, the point's
-    inner gains raised by the first of ``GAIN_FACTORS`` that meets it (a vehicle whose
-    heave-pitch is open-loop unstable needs a minimum loop gain, and a rate-saturated fin
-    lowers the effective gain: the linear margins do not show it). Returns (values, rows):
-    rows [(speed, factor, StepCheck, inner margins at the chosen gains)]; factor None where
-    no factor meets it (the gains stay as designed). Then a hold with the depth noise
-    ``noise`` (m std) at each point: rows gain its RMS fin rate (``hold_fin_rate``)."""
+    the overlay ``values`` over the controller's defaults: the 10 m and 1 m steps and the
+    heave disturbance), and where it misses, the point's inner gains x the next factor of
+    ``_factor_order`` (a vehicle whose heave-pitch is open-loop unstable needs a minimum loop
+    gain, and a rate-saturated fin lowers the effective gain: the pitch-only margins do not
+    show it; the loop the vehicle closes does). Returns (values, rows): rows [(speed,
+    factor, StepCheck, pitch-only inner margins at the chosen gains, fin-loop margins,
+    hold fin rate)]; factor None where no factor meets it (the gains are then the first
+    factor's in that order that meets the 10 m step, else the design's; ``criteria``:
+    Criteria, issue9 by default).
+    The hold with the depth noise ``noise`` (m std) gives the RMS fin rate
+    (``hold_fin_rate``)."""
     values = dict(values)
     act = result.actuator
     rows = []
     if 'inner_pid.schedule.kp' not in values:
         return values, rows
+    criteria = Criteria() if criteria is None else criteria
+    what = ('10 m step' + ('' if math.isinf(criteria.overshoot_1m) else ', 1 m step')
+            + ('' if math.isinf(criteria.heave_peak) else ', heave'))
     for i, pt in enumerate(result.points):
         lin = pt.linear
-        chosen, check = None, None
-        for c in GAIN_FACTORS:
-            trial = dict(values)
-            for k in ('kp', 'ki', 'kd'):
-                g = list(trial[f'inner_pid.schedule.{k}'])
-                g[i] = round(c * getattr(pt.inner, k), 5)
-                trial[f'inner_pid.schedule.{k}'] = g
+        chosen, check, fallback = None, None, None
+        order = _factor_order(result, pt)
+        for c, g, _ in order:
+            trial = _with_inner(values, i, g)
             if progress:
-                progress(f'nonlinear step check at {pt.speed:g} m/s, inner gains x {c:g}')
+                progress(f'nonlinear check at {pt.speed:g} m/s ({what}), inner gains x {c:g}')
             # Without sensor noise: the check looks for the overshoot and the limit cycle
             # (deterministic); the noise response is acceptance's (issue-9 targets).
-            check = step_check(lin, trial, act, result.dt, noise=0.0)
-            if check.met():
-                chosen, values = c, trial
+            ck = step_check(lin, trial, act, result.dt, noise=0.0, criteria=criteria)
+            if ck.met(criteria):
+                chosen, check, values = c, ck, trial
                 break
-        g = pt.inner if chosen is None else PidGains(
-            kp=chosen * pt.inner.kp, ki=chosen * pt.inner.ki, kd=chosen * pt.inner.kd,
-            derivative_filter=pt.inner.derivative_filter, name='inner_pid')
+            if fallback is None and ck.met_10m(criteria.overshoot, criteria.p2p):
+                fallback = (c, ck, trial)
+            if c == 1.0 or check is None:
+                check = ck
+        pick = chosen if chosen is not None else (fallback[0] if fallback else 1.0)
+        if chosen is None and fallback is not None:
+            _, check, values = fallback
+        _, g, fm = order[[r[0] for r in order].index(pick)]
         m = inner_margins(lin.pitch_only().pitch_plant(), g, act.time_constant, result.dt,
                           act.latency, SCHEDULE_TARGETS['rate_x'])
-        rows.append([pt.speed, chosen, check, m])
+        rows.append([pt.speed, chosen, check, m, fm, pick])
     for row, pt in zip(rows, result.points):
         if progress:
             progress(f'hold with {noise:g} m depth noise at {pt.speed:g} m/s (fin rate)')
@@ -733,6 +881,10 @@ def main(argv=None):
     p.add_argument('--rate', type=_arg_float(1.0, 1000.0), default=50.0,
                    help='control rate, Hz')
     p.add_argument('--mode', choices=('pid', 'fuzzy'), default='pid')
+    p.add_argument('--criteria', choices=('issue9', 'issue13'), default='issue9',
+                   help="the nonlinear check's targets: issue9 (10 m and 1 m steps <= 2 %% "
+                   'overshoot, hold p2p <= 0.03 m, heave 0.1 m/s peak <= 0.2 m) or issue13 '
+                   '(the 10 m step only, as the REMUS table)')
     args = p.parse_args(argv)
     out_dir = os.path.dirname(os.path.abspath(args.out))
     if not os.path.isdir(out_dir):
@@ -760,7 +912,8 @@ def main(argv=None):
                 res = tune_family(family, act, tg, 1.0 / args.rate, noise, progress=say,
                                   inner_scale=scale, outer=res.outer)
                 values, notes = overlay(res, names, args.mode)
-            values, checks = refine_nonlinear(res, values, say, depth_noise)
+            values, checks = refine_nonlinear(res, values, say, depth_noise,
+                                              Criteria.named(args.criteria))
         except ImportError as e:   # a vehicle-only install: no simulator to step
             checks = []
             notes.append(f'the nonlinear step and hold checks did not run ({e}): verify the '
@@ -771,27 +924,43 @@ def main(argv=None):
     table = res.table()
     missed = [pt.speed for pt in res.points if not pt.met(res.targets)]
     if checks:
-        table += ['', '| U m/s | inner gains x | 10 m step overshoot % | hold p2p m | max pitch '
-                  'rad | inner PM deg | GM dB | DM s (at these gains) | step check | hold fin '
-                  f'rate rad/s ({depth_noise:.3g} m noise) |', '|' + '---|' * 10]
-        for u, c, ch, m, fr in checks:
-            table.append(f'| {u:g} | {"-" if c is None else f"{c:g}"} | {ch.overshoot:.2f} | '
+        table += ['', '| U m/s | inner gains x | 10 m step overshoot % | 1 m step overshoot % '
+                  '| heave peak m | hold p2p m | max pitch rad | inner PM deg | GM dB | DM s '
+                  '(pitch only, at these gains) | fin loop, both loops closed: stable | PM deg '
+                  '| GM dB | DM s | Ms | step check | hold fin rate rad/s '
+                  f'({depth_noise:.3g} m noise) |', '|' + '---|' * 17]
+        for u, c, ch, m, fm, pick, fr in checks:
+            table.append(f'| {u:g} | {pick:g}{"" if c is not None else " (missed)"} | '
+                         f'{ch.overshoot:.2f} | '
+                         f'{ch.overshoot_1m:.2f} | {ch.heave_peak:.3f} | '
                          f'{ch.hold_p2p:.3f} | {ch.max_pitch:.3f} | {m.phase_margin_deg:.1f} | '
                          f'{m.gain_margin_db:.1f} | {m.delay_margin_s:.3f} | '
+                         f'{"yes" if fm.stable else "NO"} | {fm.phase_margin_deg:.1f} | '
+                         f'{fm.gain_margin_db:.1f}{" (down)" if fm.gain_margin_down else ""} | '
+                         f'{fm.delay_margin_s:.3f} | {fm.ms:.2f} | '
                          f'{"met" if c is not None else "MISSED"} | {fr:.3f}'
                          f'{"" if fr <= res.targets.fin_rate else " MISSED"} |')
-        missed_nl = [u for u, c, _, _, fr in checks
+        missed_nl = [u for u, c, _, _, _, _, fr in checks
                      if c is None or not fr <= res.targets.fin_rate]
         if missed_nl:
             print(f'tune: the nonlinear step or hold check MISSED at {missed_nl} m/s',
                   file=sys.stderr)
         tg = res.targets
-        raised = [u for u, c, _, m, _ in checks if c not in (None, 1.0) and not (
-            m.stable and m.phase_margin_deg >= tg.pm - 0.05 and m.gain_margin_db >= tg.gm - 0.05
-            and m.delay_margin_s >= tg.dm - 1e-3)]
+
+        def ok(mm):
+            return (mm.stable and mm.phase_margin_deg >= tg.pm - 0.05
+                    and mm.gain_margin_db >= tg.gm - 0.05 and mm.delay_margin_s >= tg.dm - 1e-3)
+        # A pitch fit: the inner margins at raised gains (the design's own are in the first
+        # table). A heave-pitch fit: the loop the vehicle closes (broken at the fin, both
+        # loops closed, the full form), at the chosen gains.
+        heave = {pt.speed for pt in res.points if len(pt.linear.b) == 3}
+        raised = [u for u, c, _, m, fm, pick, _ in checks
+                  if (u in heave and not ok(fm))
+                  or (u not in heave and pick != 1.0 and not ok(m))]
         if raised:
-            print(f'tune: at {raised} m/s the gains the nonlinear check needs miss the linear '
-                  'margins with the latency budget (second table)', file=sys.stderr)
+            print(f'tune: at {raised} m/s the gains the nonlinear checks need miss the margins '
+                  'with the latency budget (second table: the fin loop with both loops closed '
+                  'for a heave-pitch fit)', file=sys.stderr)
         missed = sorted(set(missed) | set(missed_nl) | set(raised))
     head = (f'# Tuned by `tune {os.path.basename(args.family)}`: actuator {act.limit} rad, '
             f'{act.rate_limit} rad/s, lag {act.time_constant} s, latency budget '

@@ -3,18 +3,25 @@ inner loop as it tracks, the pitch limit from the whole fin and the overlay's ow
 holdable-pitch table (families: grid screen, design at a point, outer reference path,
 overlay)."""
 
+from dataclasses import replace
 import math
 
 import numpy as np
 import pytest
 
 from auv_depth_control.autotune import (
+    _factor_order,
     Actuator,
+    Criteria,
     design_inner_at,
     design_outer,
+    fin_loop_margins,
+    GAIN_FACTORS,
     grid_inner,
     LinearPoint,
+    OuterPath,
     overlay,
+    StepCheck,
     Targets,
     TD_CROSSOVER,
     tune_family,
@@ -22,6 +29,7 @@ from auv_depth_control.autotune import (
     ZERO_FRACTION,
 )
 from auv_depth_control.design import inner_margins, PitchPlant, SCHEDULE_TARGETS
+from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.model import model_from_preset
 from auv_depth_control.parameters.controller import CONTROLLER_PARAMS
 from auv_depth_control.pid import PidGains
@@ -154,3 +162,87 @@ def test_pitch_plant_response_matches_the_structured_model():
     s = 1j * np.array([0.1, 1.0, 10.0])
     assert np.allclose(pt.pitch_plant().response(s), b / (s * s - a_q * s - a_t))
     assert isinstance(pt.pitch_plant(), PitchPlant)
+
+
+# -- the loop the vehicle closes (heave-pitch fit, both loops closed) ----------------------
+
+# The heave-pitch fit identify wrote from a bag of the REMUS 100 at 2.5 m/s (states w, q,
+# theta; Munk-unstable: real poles 1.42 and 0.15 rad/s open loop).
+REMUS_25 = LinearPoint(
+    2.5, np.array([[-1.3026271, 0.9806981, 0.0208128], [7.4732382, -0.8211771, -0.7089724],
+                   [0.0, 1.0, 0.0]]),
+    np.array([-0.7840580, -4.4174952, 0.0]), np.array([1.0, 0.0, -2.4999410]))
+
+
+def _closed_loop_poles(pt, g, outer, tau):
+    """Eigenvalues of the cascade without delay, built state by state: plant x, depth z,
+    fin d (lag tau), the inner PID's integral of its error (theta - ratio v in the loop's
+    sign) and derivative filter on theta, the outer integral on z; u = C theta - ratio
+    C_ref v, v = C_o z."""
+    n = len(pt.b)
+    a_o, r = outer.gains, outer.ratio
+    iz, i_d, ie, ixd, iiz = n, n + 1, n + 2, n + 3, n + 4
+    k = n + 5
+    e = np.eye(k)
+    m = np.zeros((k, k))
+    m[:n, :n], m[:n, i_d] = pt.a, pt.b
+    m[iz, :n] = pt.depth_row
+    th = e[n - 1]
+    z_dot = np.zeros(k)
+    z_dot[:n] = pt.depth_row
+    v = a_o.kp * e[iz] + a_o.ki * e[iiz] + a_o.kd * z_dot
+    u = (g.kp * (th - r * v) + g.ki * e[ie]
+         + g.kd / g.derivative_filter * (th - e[ixd]))
+    m[i_d] = (u - e[i_d]) / tau
+    m[ie], m[ixd], m[iiz] = th - r * v, (th - e[ixd]) / g.derivative_filter, e[iz]
+    return np.linalg.eigvals(m)
+
+
+def test_the_fin_loop_stability_is_the_cascade_s_own():
+    """fin_loop_margins judges the loop broken at the fin with both loops closed on the full
+    heave-pitch form: its Nyquist verdict is the sign of the cascade's closed-loop poles,
+    built here state by state (no delay), for gains on both sides of the REMUS's minimum
+    gain (the pitch-only design cannot see it: it calls every one of these stable)."""
+    g0 = PidGains(kp=0.194, ki=0.177, kd=0.673, derivative_filter=0.05, name='inner_pid')
+    outer = OuterPath(PidGains(kp=0.17, ki=0.0055, kd=0.34, name='outer_pid'), 1.5 / 2.5)
+    act = Actuator(latency=0.0)
+    verdicts = []
+    for c in (0.5, 1.0, 1.5, 2.0, 3.0, 6.0):
+        g = PidGains(kp=c * g0.kp, ki=c * g0.ki, kd=c * g0.kd, derivative_filter=0.05,
+                     name='inner_pid')
+        m = fin_loop_margins(REMUS_25, g, outer, act, dt=1e-9)
+        poles = _closed_loop_poles(REMUS_25, g, outer, act.time_constant)
+        assert m.stable == bool(np.max(poles.real) < 0.0), (c, poles)
+        assert inner_margins(REMUS_25.pitch_only().pitch_plant(), g, 0.1, 1e-9).stable
+        verdicts.append(m.stable)
+    assert True in verdicts and False in verdicts
+
+
+def test_the_gain_factors_of_a_heave_pitch_point_are_ranked_on_the_fin_loop():
+    """A heave-pitch point's factors: the fin loop's stable ones first by Ms (the REMUS at
+    2.5 m/s: the design's own gains are unstable on it, which the 0.43 m limit cycle of the
+    nonlinear check showed); a pitch fit keeps GAIN_FACTORS' order."""
+    res = tune_family([(REMUS_25, model_from_preset('table1'), 0.03)])
+    order = _factor_order(res, res.points[0])
+    st = [m.stable for _, _, m in order]
+    assert st == sorted(st, reverse=True) and st[0]
+    ms = [m.ms for _, _, m in order if m.stable]
+    assert ms == sorted(ms)
+    assert not order[[c for c, _, _ in order].index(1.0)][2].stable
+    pt, m = _point('table1')
+    res = tune_family([(pt, m, 0.0)])
+    assert [c for c, _, _ in _factor_order(res, res.points[0])] == list(GAIN_FACTORS)
+
+
+def test_the_check_criteria_name_what_acceptance_checks():
+    """issue9 also bounds the 1 m step's overshoot and the heave peak (a weak-fin vehicle
+    met the 10 m step and overshot 1 m by 4.8 %); issue13 the 10 m step only."""
+    ck = StepCheck(overshoot=0.3, hold_p2p=0.01, max_pitch=0.3, overshoot_1m=4.82,
+                   heave_peak=0.15)
+    assert not ck.met(Criteria.named('issue9'))
+    assert ck.met(Criteria.named('issue13'))
+    assert replace(ck, overshoot_1m=1.0).met(Criteria())
+    assert not replace(ck, overshoot_1m=1.0, heave_peak=0.2006).met(Criteria())
+    assert not replace(ck, overshoot=math.inf).met(Criteria.named('issue13'))
+    with pytest.raises(ConfigError, match='--criteria'):
+        Criteria.named('issue99')

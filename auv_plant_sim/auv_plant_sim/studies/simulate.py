@@ -213,7 +213,7 @@ def simulate(values, duration=None, injector=None):
 
 
 def identified_step(a, b, depth_row, speed, drag, controller, actuator, noise=0.0,
-                    duration=120.0, step=10.0, seed=7, with_fin=False):
+                    duration=120.0, step=10.0, seed=7, with_fin=False, disturbance=None):
     """A ``step`` m depth step from 5 m on an identified model, the closed loop of the nodes
     (``simulate``: the plant, the setpoint, the controller's Autopilot and actuator monitor)
     with the controller parameters ``controller`` ({name: value} over the shipped file) and
@@ -221,7 +221,8 @@ def identified_step(a, b, depth_row, speed, drag, controller, actuator, noise=0.
     ``depth_row``: the fit's linear part (states [q, theta] with a pitch fit, [w, q, theta]
     and the cross-flow ``drag`` (Z_ww, Z_qq, M_ww, M_qq) with a heave-pitch fit; identify's
     plant files). Returns (t, true depth, true pitch), and the commanded stern plane with
-    ``with_fin`` (``step`` 0: a hold, for the noise response). Registered as ``identified_step`` in
+    ``with_fin`` (``step`` 0: a hold, for the noise response). ``disturbance``: plant
+    parameters {``disturbance.*``: value} (tune's heave case). Registered as ``identified_step`` in
     the ``auv_depth_control.vehicle_models`` entry points for ``tune`` (which runs no
     simulator of its own)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -243,6 +244,11 @@ def identified_step(a, b, depth_row, speed, drag, controller, actuator, noise=0.
     plant.update({'actuator.' + k: float(v) for k, v in actuator.items()})
     plant.update({'noise.depth_std': float(noise), 'noise.seed': int(seed),
                   'initial.depth': 5.0})
+    for k, v in (disturbance or {}).items():
+        if not k.startswith('disturbance.'):
+            raise ConfigError(f'identified_step: disturbance: {k} is not a disturbance.* '
+                              'parameter')
+        plant[k] = float(v)
     values['setpoint'].update({'initial_depth': 5.0, 'step_times': [0.0, 10.0],
                                'step_depths': [5.0, 5.0 + step]})
     values['depth_controller'].update(controller)
