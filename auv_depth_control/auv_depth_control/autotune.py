@@ -42,8 +42,8 @@ from auv_depth_control.model import PlantModel
 from auv_depth_control.pid import PidGains
 
 __all__ = ['Actuator', 'Criteria', 'Targets', 'FinLoopPlant', 'OuterPath',
-           'fin_loop_margins', 'LinearPoint', 'PointDesign', 'TuneResult', 'tune_family',
-           'overlay', 'load_family', 'main']
+           'fin_loop_margins', 'extrapolate', 'LinearPoint', 'PointDesign', 'TuneResult',
+           'tune_family', 'overlay', 'load_family', 'main']
 
 # The outer loop's frequency grid.
 W = np.logspace(-3, 2.5, 1500)
@@ -163,6 +163,28 @@ class LinearPoint:
         a = self.a.copy()
         a[:-1] *= dyn
         return LinearPoint(self.speed, a, self.b * fin, self.depth_row, self.drag)
+
+    def at_speed(self, u) -> 'LinearPoint':
+        """This fit scaled to the speed ``u`` (m/s) by the usual hydrodynamic similarity: the
+        velocity terms of the dynamics rows (Z_w, Z_q, M_w, M_q) x U, the fin (B) x U^2, the
+        restoring terms (the theta column: gravity, buoyancy) and the cross-flow drag
+        unchanged, the depth row's -U x U. A first model where the vehicle cannot yet be
+        held for the manoeuvre (tune --extrapolate), to be identified again."""
+        u = float(u)
+        if not (math.isfinite(u) and u > 0.0):
+            raise ConfigError(f'tune: --extrapolate: a speed must be finite and > 0, got {u}')
+        r = u / self.speed
+        a = self.a.copy()
+        a[:-1, :-1] *= r
+        row = self.depth_row.copy()
+        row[-1] *= r
+        return LinearPoint(u, a, self.b * r * r, row, self.drag)
+
+    def model(self) -> PlantModel:
+        """The structured pitch model of this point (heave frozen)."""
+        a_q, a_t = self.a[-2, -2], self.a[-2, -1]
+        return PlantModel(a_q=float(a_q), a_theta=float(a_t), b_delta=float(self.b[-2]),
+                          a_z=float(self.depth_row[-1]), name=f'scaled@{self.speed:g}')
 
     def pitch_only(self) -> 'LinearPoint':
         """The pitch part with the heave frozen (w = 0): the form the schedule is designed on
@@ -801,6 +823,39 @@ def noise_bounds(result: TuneResult, values: dict, family, noise: float, progres
     return bounds
 
 
+# Relative uncertainty of a point scaled from another speed (the corners the design must
+# hold: tune_family caps rel at 0.5).
+EXTRAPOLATED_CI = 0.5
+# How far a point may be scaled from the nearest identified one (factor on U).
+EXTRAPOLATE_RATIO = 2.5
+
+
+def extrapolate(family, speeds):
+    """``family`` with points at ``speeds`` scaled (LinearPoint.at_speed) from the nearest
+    identified speed, each with the relative interval EXTRAPOLATED_CI: the first design for
+    the speeds where the vehicle cannot be held for the manoeuvre (a weak fin at low speed:
+    identify where it can be held, tune a first controller for the rest, record there with
+    it, identify again). ConfigError for a speed already identified or further than
+    EXTRAPOLATE_RATIO from every identified one."""
+    have = [f[0].speed for f in family]
+    out = list(family)
+    for u in speeds:
+        if not (math.isfinite(u) and u > 0.0):
+            raise ConfigError(f'tune: --extrapolate: a speed must be finite and > 0, got {u}')
+        src = min(family, key=lambda f: abs(math.log(u / f[0].speed)))
+        if any(abs(u - h) < 1e-9 for h in have):
+            raise ConfigError(f'tune: --extrapolate: {u:g} m/s is identified already')
+        ratio = max(u, src[0].speed) / min(u, src[0].speed)
+        if ratio > EXTRAPOLATE_RATIO:
+            raise ConfigError(f'tune: --extrapolate: {u:g} m/s is {ratio:.2g}x the nearest '
+                              f'identified speed {src[0].speed:g} m/s (at most '
+                              f'{EXTRAPOLATE_RATIO:g}x)')
+        pt = src[0].at_speed(u)
+        out.append((pt, pt.model(), EXTRAPOLATED_CI))
+        have.append(u)
+    return out
+
+
 def load_family(path):
     """[(LinearPoint, PlantModel, relative_ci)] and the noise levels of a ``family.yaml``."""
     import yaml
@@ -854,6 +909,17 @@ def _arg_float(low, high):
     return parse
 
 
+def _arg_speeds(text):
+    import argparse
+    try:
+        v = [float(x) for x in text.split(',') if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a list of speeds: {text!r}') from None
+    if not v or not all(math.isfinite(x) and 0.05 <= x <= 20.0 for x in v):
+        raise argparse.ArgumentTypeError(f'speeds must be in [0.05, 20] m/s, got {text}')
+    return v
+
+
 def main(argv=None):
     """tune: the scheduled autopilot for an identified family, as a controller overlay."""
     import argparse
@@ -881,6 +947,11 @@ def main(argv=None):
     p.add_argument('--rate', type=_arg_float(1.0, 1000.0), default=50.0,
                    help='control rate, Hz')
     p.add_argument('--mode', choices=('pid', 'fuzzy'), default='pid')
+    p.add_argument('--extrapolate', type=_arg_speeds, default=[], metavar='U[,U...]',
+                   help='also design for these speeds, m/s, from the nearest identified point '
+                   'scaled by U and U^2 with wide intervals: a first controller for speeds '
+                   'where the vehicle cannot yet be held for the manoeuvre (record there with '
+                   'it, then identify again)')
     p.add_argument('--criteria', choices=('issue9', 'issue13'), default='issue9',
                    help="the nonlinear check's targets: issue9 (10 m and 1 m steps <= 2 %% "
                    'overshoot, hold p2p <= 0.03 m, heave 0.1 m/s peak <= 0.2 m) or issue13 '
@@ -896,6 +967,8 @@ def main(argv=None):
         print(f'tune: {text} ({time.monotonic() - t0:.1f} s)', file=sys.stderr, flush=True)
     try:
         family, noise = load_family(args.family)
+        if args.extrapolate:
+            family = extrapolate(family, args.extrapolate)
         act = Actuator(limit=args.limit, rate_limit=args.rate_limit,
                        time_constant=args.lag, latency=args.latency)
         tg = Targets()
@@ -921,6 +994,10 @@ def main(argv=None):
     except ConfigError as e:
         print(f'tune: {e}', file=sys.stderr)
         return 2
+    if args.extrapolate:
+        notes.append(f'speed points {sorted(args.extrapolate)} m/s are scaled (U, U^2) from '
+                     'the identified ones, not identified: a first controller to record the '
+                     'manoeuvre with there; identify those bags and tune again')
     table = res.table()
     missed = [pt.speed for pt in res.points if not pt.met(res.targets)]
     if checks:

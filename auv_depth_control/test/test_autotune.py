@@ -15,6 +15,7 @@ from auv_depth_control.autotune import (
     Criteria,
     design_inner_at,
     design_outer,
+    extrapolate,
     fin_loop_margins,
     GAIN_FACTORS,
     grid_inner,
@@ -246,3 +247,25 @@ def test_the_check_criteria_name_what_acceptance_checks():
     assert not replace(ck, overshoot=math.inf).met(Criteria.named('issue13'))
     with pytest.raises(ConfigError, match='--criteria'):
         Criteria.named('issue99')
+
+
+def test_a_point_scaled_to_another_speed_follows_u_and_u_squared():
+    """--extrapolate's model: the REMUS 100's fit at 2.5 m/s scaled to 1.0 m/s is its fit at
+    1.0 m/s within 2 % on every dynamics term (both identified from bags of the nonlinear
+    REMUS); the scaled point is wide-interval and a speed too far or identified already is
+    refused with its reason."""
+    fit_10 = LinearPoint(
+        1.0, np.array([[-0.5210365, 0.3922594, 0.0210137], [3.0093391, -0.3348023, -0.7116985],
+                       [0.0, 1.0, 0.0]]),
+        np.array([-0.1253249, -0.7059250, 0.0]), np.array([1.0, 0.0, -0.9998411]))
+    s = REMUS_25.at_speed(1.0)
+    assert np.allclose(s.a, fit_10.a, rtol=0.02, atol=1e-3)
+    assert np.allclose(s.b, fit_10.b, rtol=0.02)
+    assert s.depth_row[-1] == pytest.approx(-1.0, rel=1e-3)
+    m = model_from_preset('table1')
+    fam = extrapolate([(REMUS_25, m, 0.03)], [1.5])
+    assert [f[0].speed for f in fam] == [2.5, 1.5] and fam[1][2] == 0.5
+    with pytest.raises(ConfigError, match='identified already'):
+        extrapolate([(REMUS_25, m, 0.03)], [2.5])
+    with pytest.raises(ConfigError, match='at most'):
+        extrapolate([(REMUS_25, m, 0.03)], [0.5])

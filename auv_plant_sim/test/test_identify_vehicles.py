@@ -7,6 +7,7 @@ import pytest
 import yaml
 
 from auv_depth_control.autotune import main as tune_main
+from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.identification import ExcitationInjector, Multisine
 from auv_depth_control.identify import main as identify_main
 from auv_depth_control.parameters.files import find_config
@@ -100,10 +101,13 @@ def test_tune_holds_the_nonlinear_remus_at_1_5_m_s(tmp_path):
     from pathlib import Path
     fam_path = Path(__file__).parent / 'data' / 'remus_family_1.5.yaml'
     out = tmp_path / 'overlay.yaml'
-    tune_main([str(fam_path), '--out', str(out)])
+    # issue13: the REMUS table's criteria (the 10 m step; no 1 m step, no heave target).
+    tune_main([str(fam_path), '--out', str(out), '--criteria', 'issue13'])
     text = out.read_text()
-    row = [r for r in text.splitlines() if r.startswith('#   | 1.5 | ') and r.count('|') > 11]
+    row = [r for r in text.splitlines() if r.startswith('#   | 1.5 | ') and r.count('|') > 14]
     assert row and '| met |' in row[-1], text[:3000]
+    # The margins of the loop the vehicle closes (both loops, the full fit) at those gains.
+    assert '| yes |' in row[-1].split('| met |')[0], row[-1]
     p = yaml.safe_load(text)['depth_controller']['ros__parameters']
     ov = ['plant_sim:noise.depth_std:=0.02', 'plant_sim:sim.clock_mode:=sim',
           'plant_sim:model.preset:=remus100', 'plant_sim:remus.speed:=1.5',
@@ -157,3 +161,30 @@ def test_a_bad_heave_pitch_plant_is_refused_with_one_line(name, value, reason):
                                   f'plant_sim:{name}:={value}'])
         plant_from_params(dict(values['plant_sim']))
     assert '\n' not in str(e.value) and 'heave_pitch' in str(e.value)
+
+
+def test_tune_s_check_steps_1_m_and_runs_the_heave_of_acceptance():
+    """step_check on table1's fit with the shipped-from-design overlay: the 1 m step and the
+    0.1 m/s heave run (acceptance's issue-9 cases; the 10 m step alone let a weak-fin
+    vehicle overshoot 1 m by 4.8 %), the heave peak within acceptance's order (0.185 m on
+    the true table1); a heave twice as fast deviates further; issue13 runs neither."""
+    from auv_depth_control import autotune as at
+    from auv_depth_control.model import model_from_preset
+    from auv_depth_control.parameters.controller import CONTROLLER_PARAMS
+    m = model_from_preset('table1')
+    pt = at.LinearPoint.from_model(-m.coefficients[3], m)
+    res = at.tune_family([(pt, m, 0.0)])
+    values, _ = at.overlay(res, {s.name for s in CONTROLLER_PARAMS})
+    ck = at.step_check(pt, values, res.actuator, noise=0.0)
+    assert 0.0 <= ck.overshoot_1m <= 2.0 and ck.met(at.Criteria())
+    assert 0.1 <= ck.heave_peak <= 0.25, ck
+    fast = at._identified_run(pt, values, res.actuator, 0.0, 80.0, 0.0, 9, disturbance={
+        'disturbance.heave_rate': 0.2, 'disturbance.heave_rate_start': 20.0})
+    z = np.asarray(fast[1])
+    assert np.max(np.abs(z - z[0])) > 1.5 * ck.heave_peak
+    only = at.step_check(pt, values, res.actuator, noise=0.0,
+                         criteria=at.Criteria.named('issue13'))
+    assert np.isnan(only.overshoot_1m) and np.isnan(only.heave_peak)
+    with pytest.raises(ConfigError, match='disturbance'):
+        at._identified_run(pt, values, res.actuator, 0.0, 10.0, 0.0, 9,
+                           disturbance={'noise.depth_std': 1.0})
