@@ -416,6 +416,13 @@ def fit_segment(seg: Segment, structure: str = 'auto', fit_fraction: float = 0.7
         if heave.vaf['heave_w'] > 50.0 and (heave.vaf['pitch'] - pitch.vaf['pitch'] > 1.0
                                             or pitch.vaf['pitch'] < 90.0):
             return heave
+        # A pitch fit with negative pitch damping (M_q > 0) where the coupled fit finds it
+        # positive: the pitch-only form has folded the heave's Munk moment into M_q and
+        # M_theta (a weak-fin vehicle held well at 1.0 m/s: M_q +0.17 and M_theta -0.157
+        # against -0.21 and -0.468, at a held-out pitch VAF of 99.7 % all the same).
+        if (heave.vaf['heave_w'] > 50.0 and pitch.coefficient('M_q').value > 0.0
+                and heave.coefficient('M_q').value < 0.0):
+            return heave
         return pitch
     from scipy.signal import savgol_filter
     dt = seg.dt
