@@ -188,3 +188,42 @@ def test_tune_s_check_steps_1_m_and_runs_the_heave_of_acceptance():
     with pytest.raises(ConfigError, match='disturbance'):
         at._identified_run(pt, values, res.actuator, 0.0, 10.0, 0.0, 9,
                            disturbance={'noise.depth_std': 1.0})
+
+
+# A weak-fin vehicle (the default heave-pitch fit at 1.5 m/s with the fin x 0.5 and the pitch
+# inertia x 1.5), at 1.0 m/s: the shipped gains cannot hold it for the manoeuvre (aborted 10 s
+# in on the pitch bound, also at 0.02 rad). Its plant at 1.0 m/s and identify's fit of it at
+# 2.0 m/s, where the shipped gains hold it.
+WEAK_1_0 = ['plant_sim:model.source:=heave_pitch', 'plant_sim:model.heave_pitch.speed:=1.0',
+            'plant_sim:model.heave_pitch.A:=[-0.51907, 0.392, 0.0204, 1.968, -0.21347, '
+            '-0.46787, 0.0, 1.0, 0.0]',
+            'plant_sim:model.heave_pitch.B:=[-0.062711, -0.23511, 0.0]',
+            'plant_sim:model.heave_pitch.drag:=[-2.134, 0.6649, 3.9587, -15.427]',
+            'plant_sim:model.heave_pitch.depth_row:=[1.0, -1.0]']
+WEAK_FIT_2_0 = dict(
+    a=[[-1.0797, 0.794, 0.0299], [3.949, -0.42297, -0.47435], [0.0, 1.0, 0.0]],
+    b=[-0.25015, -0.9347, 0.0], depth_row=[1.0, 0.0, -1.9989])
+
+
+def test_a_first_controller_scaled_from_another_speed_lets_a_weak_fin_vehicle_be_identified(
+        tmp_path):
+    """tune --extrapolate's path for a vehicle the shipped gains cannot hold: the 2.0 m/s
+    fit scaled to 1.0 m/s (U, U^2), designed on, holds the true vehicle through the whole
+    manoeuvre (the injector finishes without an abort), and identify (structure auto) fits
+    the heave-pitch form from that run within 5 % on the pitch row (the pitch-only fit had
+    folded the Munk moment into M_q > 0 at a held-out VAF of 99.7 %)."""
+    from auv_depth_control import autotune as at
+    from auv_depth_control.parameters.controller import CONTROLLER_PARAMS
+    fit = at.LinearPoint(2.0, np.array(WEAK_FIT_2_0['a']), np.array(WEAK_FIT_2_0['b']),
+                         np.array(WEAK_FIT_2_0['depth_row']))
+    fam = at.extrapolate([(fit, fit.model(), 0.05)], [1.0])
+    res = at.tune_family([f for f in fam if f[0].speed == 1.0])
+    values, _ = at.overlay(res, {s.name for s in CONTROLLER_PARAMS})
+    csv = tmp_path / 'weak_1.0.csv'
+    _record(str(csv), WEAK_1_0 + [f'depth_controller:{k}:={v}' for k, v in values.items()])
+    assert identify_main([str(csv), '--out', str(tmp_path / 'id'), '--skip', '10']) == 0
+    e = yaml.safe_load((tmp_path / 'id' / 'family.yaml').read_text())['family'][0]
+    assert e['structure'] == 'heave_pitch'
+    for name, v in {'M_w': 1.968, 'M_q': -0.21347, 'M_theta': -0.46787,
+                    'M_delta_s': -0.23511}.items():
+        assert e['coefficients'][name][0] == pytest.approx(v, rel=0.05), name
