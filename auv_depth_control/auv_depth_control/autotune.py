@@ -939,6 +939,12 @@ def main(argv=None):
     p.add_argument('--out', required=True, help='overlay YAML to write')
     p.add_argument('--limit', type=_arg_float(0.01, 1.5), default=0.4,
                    help='stern-plane limit, rad')
+    p.add_argument('--stall-angle', type=_arg_float(0.01, 1.5), default=None,
+                   help="the fin's stall angle, rad, where it is known (a tank test, the "
+                   "foil's data): the usable stern-plane angle is then the smaller of it and "
+                   "--limit (the design, the pitch it holds and the overlay's delta_limit): "
+                   'past the stall the fin loses lift, which neither the manoeuvre nor the '
+                   "linear fin of the checks sees")
     p.add_argument('--rate-limit', type=_arg_float(0.01, 20.0), default=0.5,
                    help='stern-plane rate limit, rad/s')
     p.add_argument('--lag', type=_arg_float(0.0, 2.0), default=0.1, help='actuator lag, s')
@@ -969,7 +975,8 @@ def main(argv=None):
         family, noise = load_family(args.family)
         if args.extrapolate:
             family = extrapolate(family, args.extrapolate)
-        act = Actuator(limit=args.limit, rate_limit=args.rate_limit,
+        limit = args.limit if args.stall_angle is None else min(args.limit, args.stall_angle)
+        act = Actuator(limit=limit, rate_limit=args.rate_limit,
                        time_constant=args.lag, latency=args.latency)
         tg = Targets()
         depth_noise = float(noise.get('depth') or 0.02)
@@ -994,6 +1001,9 @@ def main(argv=None):
     except ConfigError as e:
         print(f'tune: {e}', file=sys.stderr)
         return 2
+    if args.stall_angle is not None and args.stall_angle < args.limit:
+        notes.append(f'the stern plane is limited to its stall angle {args.stall_angle:g} rad '
+                     f'(--limit {args.limit:g})')
     if args.extrapolate:
         notes.append(f'speed points {sorted(args.extrapolate)} m/s are scaled (U, U^2) from '
                      'the identified ones, not identified: a first controller to record the '
