@@ -227,3 +227,34 @@ def test_a_first_controller_scaled_from_another_speed_lets_a_weak_fin_vehicle_be
     for name, v in {'M_w': 1.968, 'M_q': -0.21347, 'M_theta': -0.46787,
                     'M_delta_s': -0.23511}.items():
         assert e['coefficients'][name][0] == pytest.approx(v, rel=0.05), name
+
+
+def test_tune_limits_the_fin_to_a_stated_stall_angle(tmp_path, capsys):
+    """tune --stall-angle: the overlay's delta_limit is the stall angle (below --limit), the
+    design's held pitch follows the smaller fin, and the note says why; a stall angle out of
+    range is refused with one line naming the option."""
+    from pathlib import Path
+    fam_path = Path(__file__).parent / 'data' / 'remus_family_1.5.yaml'
+    out = tmp_path / 'stall.yaml'
+    tune_main([str(fam_path), '--out', str(out), '--criteria', 'issue13',
+               '--stall-angle', '0.2'])
+    text = out.read_text()
+    p = yaml.safe_load(text)['depth_controller']['ros__parameters']
+    assert p['delta_limit'] == pytest.approx(0.2)
+    free = tmp_path / 'free.yaml'
+    tune_main([str(fam_path), '--out', str(free), '--criteria', 'issue13'])
+    q = yaml.safe_load(free.read_text())['depth_controller']['ros__parameters']
+    assert q['delta_limit'] == pytest.approx(0.4)
+    # The held pitch is the fin's DC authority x the usable angle (capped at 1.2 rad).
+    from auv_depth_control.autotune import load_family
+    pt = load_family(str(fam_path))[0][0][0]
+    k_dc = abs(pt.pitch_plant().response(np.array([1e-9j]))[0])
+    for v, lim in ((p, 0.2), (q, 0.4)):
+        assert v['reference.hold_pitch.pitch'][0] == pytest.approx(min(1.2, k_dc * lim),
+                                                                   abs=1e-3)
+    assert 'stall angle 0.2 rad' in text
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        tune_main([str(fam_path), '--out', str(out), '--stall-angle', '-1'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert '--stall-angle' in err[-1]
