@@ -12,7 +12,7 @@ publish, whatever the delivery). A cycle with fewer than half the states is a st
 
 What it showed (2026-12-18, load 9-14 on 2 cores; a one-off timing print in the plant and gdb
 were used beside it, not committed). With the lead's start-up without scipy.signal (d9f2b71
-re-applied): stalls after about 1 kill in 30 (this script: 1 of 30; earlier versions of it: 4
+re-applied): stalls after about 1 kill in 30 (this script: 1 of 60; earlier versions of it: 4
 of 107), two kinds:
 
 - the plant's stamps have a ~1.0 s gap that starts within 10 ms of the kill: one ``publish``
@@ -26,8 +26,9 @@ of 107), two kinds:
 1.0 s is Fast DDS's default shared-memory ``healthy_check_timeout_ms``. Both fit a process
 killed inside a shared-memory push, holding the interprocess mutex of a reader's port until
 Fast DDS's health check gives up on it; that is not proven. On dbfffce (scipy.signal
-imported): 0 of 20 (this script) and 0 of 25 (an earlier version), too few to call the rates
-different.
+imported, the slow start-up) it happens too: 1 of 50 (this script: 11 states in the outage,
+stamps continuous) and 0 of 25 (an earlier version). So the stall is not made by the faster
+start-up; these counts are too few to say whether that changes its rate.
 
     source scripts/env.sh && python bench/kill9_stall.py --domain D --cycles 40
 """
