@@ -25,10 +25,11 @@ of 107), two kinds:
 
 1.0 s is Fast DDS's default shared-memory ``healthy_check_timeout_ms``. Both fit a process
 killed inside a shared-memory push, holding the interprocess mutex of a reader's port until
-Fast DDS's health check gives up on it; that is not proven. On main (dbfffce, 671606f: scipy.signal
-imported, the slow start-up) it happens too, and mostly on the **first** kill, made about 1 s
-after the processes started (``--cycles 1``): 3 of 8 first kills (1, 7 and 11 states in the
-outage, the plant's stamps continuous) against 0 of 66 later kills. So the stall is not made
+Fast DDS's health check gives up on it; that is not proven. On main (dbfffce, 671606f:
+scipy.signal imported, the slow start-up) it happens too, and mostly on the **first** kill,
+made about 1 s after the processes started (``--cycles 1``): 3 of 8 first kills (1, 7 and 11
+states in the outage, the plant's stamps continuous) against 0 of 50 later kills (and 0 of 25
+with an earlier version whose first kill came 3 s after the start). So the stall is not made
 by the faster start-up. A likely reading: the faster start-up makes test_process_faults kill
 the controller sooner after the other processes started, while discovery is still running,
 where a kill stalls the stream far more often.
