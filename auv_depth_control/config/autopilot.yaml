@@ -146,7 +146,7 @@
     # scale the outer loop by U_design / U
     speed_scheduling: true
     # floor of the measured speed used by the scheduling, m/s
-    min_speed: 0.5
+    min_speed: 1.0
     # the outer loop integrates only while |e| < this, m (0 = always)
     integral_band: 0.5
     # pitch envelope: look-ahead T, s, of the predicted pitch theta + T q; beyond pitch_limit it

@@ -314,7 +314,7 @@ def test_speed_scheduling_scales_the_outer_loop_by_design_speed_over_u(mode):
     (U0 = feedforward_speed 3); None is the design speed; below min_speed U is floored;
     with scheduling off the speed is ignored."""
     cfg = _sched_cfg(mode)
-    assert cfg.feedforward_speed == 3.0 and cfg.min_speed == 0.5
+    assert cfg.feedforward_speed == 3.0 and 0.1 < cfg.min_speed < 3.0
 
     def ref(c, speed):
         ctrl = DualLoopController(c, DT)
@@ -326,7 +326,8 @@ def test_speed_scheduling_scales_the_outer_loop_by_design_speed_over_u(mode):
     fast, u = ref(cfg, 6.0)
     assert u == 6.0 and fast == pytest.approx(base * 0.5, rel=1e-12)
     slow, u = ref(cfg, 0.1)
-    assert u == 0.5 and slow == pytest.approx(max(base * 6.0, -cfg.pitch_limit), rel=1e-12)
+    assert u == cfg.min_speed and slow == pytest.approx(
+        max(base * 3.0 / cfg.min_speed, -cfg.pitch_limit), rel=1e-12)
     off, _ = ref(cfg.with_changes(speed_scheduling=False), 6.0)
     assert off == pytest.approx(base, rel=1e-12)
 

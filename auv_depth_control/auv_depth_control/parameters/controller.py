@@ -158,7 +158,12 @@ CONTROLLER_PARAMS = (
               'feed-forward (needs observer.enabled)'),
     ParamSpec('speed_scheduling', True, 'use the measured forward speed (state.speed) in the '
               'feed-forward, observer and reference, and scale the outer loop by U_design / U'),
-    ParamSpec('min_speed', 0.5, 'floor of the measured speed used by the scheduling, m/s',
+    # 1.0 (issue 17, h17p): below it the loop runs its 1.0 m/s laws. Scheduled further down,
+    # the outer gain (x U0 / U) kept rising while the inner loop slows with the fin's moment
+    # (~U^2); the REMUS at 0.8 m/s held 3.4-4.7 cm with 0.10-0.12 rad/s of fin against
+    # 2.4-3.2 cm and 0.08-0.12 with the floor at 1.0 (docs/schedule.md); 1.0 m/s and up,
+    # table1 (2.1-3.9 m/s) and the paper (scheduling off) are unchanged.
+    ParamSpec('min_speed', 1.0, 'floor of the measured speed used by the scheduling, m/s',
               1e-3, 100.0),
     ParamSpec('integral_band', 0.5, 'the outer loop integrates only while |e| < this, m '
               '(0 = always)', 0.0, INF),
