@@ -10,8 +10,10 @@
 # with a 0.2 rad/s fin and/or an 80 ms command delay (0.06-1.7 m hold, up to 19.6 %
 # overshoot); the table's 2.5 m/s point has the lowest full-model Ms of the multiples tried
 # (2.6 against 3.4 fixed, 38 at 0.36x, unstable at 0.25x). The whole envelope (both modes,
-# 5 speeds, fin 0.5/0.2 rad/s, delay 0/0.08 s, on main 660e1d9): 125 of 160 criteria against
-# 102 with autopilot.yaml alone, 23 cells better, none worse. actuator_monitor.min_inner_scale
+# 5 speeds, fin 0.5/0.2 rad/s, delay 0/0.08 s; main dbfffce + min_speed 1.0, h17p): 131 of
+# 160 criteria against 106 with autopilot.yaml alone, none worse (on 660e1d9: 125 / 102).
+# On table1 (envelope_remus --presets table1) it meets 93 of 96 against 88; it is still not
+# the default there because of issue 9's allx0.7 case (below). actuator_monitor.min_inner_scale
 # (the floor of the de-rating, 0.5 tried) is NOT set: before h17w's observer change it broke
 # both modes at 1.5 m/s with a 0.2 rad/s fin behind 80 ms (0.16 -> 4.2 %, 1.1 -> 3.2 %); on
 # 660e1d9 it no longer does (0.17 / 1.30 %) but does not fix the one overshoot left either
