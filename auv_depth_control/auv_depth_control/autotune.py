@@ -43,7 +43,7 @@ from auv_depth_control.pid import PidGains
 
 __all__ = ['Actuator', 'Criteria', 'Targets', 'FinLoopPlant', 'OuterPath',
            'fin_loop_margins', 'extrapolate', 'LinearPoint', 'PointDesign', 'TuneResult',
-           'tune_family', 'overlay', 'load_family', 'main']
+           'tune_family', 'overlay', 'load_family', 'FinAuthority', 'fin_authority', 'main']
 
 # The outer loop's frequency grid.
 W = np.logspace(-3, 2.5, 1500)
@@ -150,6 +150,10 @@ class LinearPoint:
     # The identified cross-flow drag of a heave-pitch fit, (Z_ww, Z_qq, M_ww, M_qq): the rows
     # w_dot and q_dot gain Z_ww w|w| + Z_qq q|q| (M_.. alike); () for a pitch fit.
     drag: tuple = ()
+    # The fit's constant terms, per unit mass / pitch inertia: (c_w, c_q) of a heave-pitch
+    # fit, (c_q,) of a pitch fit; () where the family has none (taken as 0). They lump the
+    # trim (buoyancy, weight moment, a fin or pitch-sensor zero offset) at w = q = theta = 0.
+    trim: tuple = ()
 
     @classmethod
     def from_model(cls, speed, model: PlantModel):
@@ -162,7 +166,7 @@ class LinearPoint:
         (all but the kinematic theta_dot = q) x ``dyn``."""
         a = self.a.copy()
         a[:-1] *= dyn
-        return LinearPoint(self.speed, a, self.b * fin, self.depth_row, self.drag)
+        return LinearPoint(self.speed, a, self.b * fin, self.depth_row, self.drag, self.trim)
 
     def at_speed(self, u) -> 'LinearPoint':
         """This fit scaled to the speed ``u`` (m/s) by the usual hydrodynamic similarity: the
@@ -178,7 +182,9 @@ class LinearPoint:
         a[:-1, :-1] *= r
         row = self.depth_row.copy()
         row[-1] *= r
-        return LinearPoint(u, a, self.b * r * r, row, self.drag)
+        # The trim terms unchanged (buoyancy and weight do not scale with U; a hydrodynamic
+        # offset would, as U^2: unknown from one speed).
+        return LinearPoint(u, a, self.b * r * r, row, self.drag, self.trim)
 
     def model(self) -> PlantModel:
         """The structured pitch model of this point (heave frozen)."""
@@ -856,6 +862,72 @@ def extrapolate(family, speeds):
     return out
 
 
+@dataclass(frozen=True)
+class FinAuthority:
+    """Whether the usable stern plane can hold the vehicle at one speed point (static, from
+    the fit): ``needed`` rad of fin for the worst ``case``, against ``usable`` rad; the same
+    as pitch moments per unit pitch inertia, rad/s^2 (``fin_moment`` = |M_delta_s| usable,
+    ``moment`` = |M_delta_s| needed: the bags give moments / I_yy only, not N m); ``trim`` =
+    the fit's c_q, rad/s^2 (None where the family has no constant term: taken as 0)."""
+
+    speed: float
+    usable: float
+    fin_moment: float
+    needed: float
+    moment: float
+    case: str
+    trim: object
+
+    @property
+    def ok(self) -> bool:
+        # 0.1 %: the design's planned pitch uses the whole fin at its weakest point (equal
+        # by construction where the fit has no trim).
+        return self.needed <= self.usable * (1.0 + 1e-3)
+
+
+def fin_authority(pt: LinearPoint, usable: float, pitch: float) -> FinAuthority:
+    """The fin angle the identified rows need, at q = 0, to balance the pitch moment: leaving
+    the surface level (w = q = theta = 0, the surface holding the heave: the trim c_q
+    alone), holding depth level (depth row 0; heave-pitch fit), and a steady dive and climb at
+    the planned pitch +-``pitch`` (heave and pitch rows balanced, cross-flow drag included);
+    the worst case against ``usable`` = min(--limit, --stall-angle). Static only (no
+    transient reserve), and linear in the fin: a fin that loses lift below ``usable`` and the
+    data did not reach is not seen (hence --stall-angle)."""
+    from scipy.optimize import brentq
+    heave = len(pt.b) == 3
+    r = 1 if heave else 0
+    m_d = float(pt.b[r])
+    trim = tuple(pt.trim) if pt.trim else ((0.0, 0.0) if heave else (0.0,))
+    c_q = trim[-1]
+    z_ww, _, m_ww, _ = pt.drag if pt.drag else (0.0, 0.0, 0.0, 0.0)
+
+    def fin(w, th):     # the fin angle that zeroes q_dot at (w, q = 0, theta)
+        m = c_q + float(pt.a[r, -1]) * th
+        if heave:
+            m += float(pt.a[1, 0]) * w + m_ww * w * abs(w)
+        return -m / m_d
+
+    def heave_residual(w, th):
+        return (float(pt.a[0, 0]) * w + z_ww * w * abs(w) + float(pt.a[0, 2]) * th
+                + float(pt.b[0]) * fin(w, th) + trim[0])
+
+    def root(f, lo, hi):
+        return brentq(f, lo, hi) if f(lo) * f(hi) < 0.0 else None
+    cases = [('leaving the surface level (w = q = theta = 0)', fin(0.0, 0.0))]
+    span = 10.0 * max(1.0, pt.speed)
+    for name, th in ((f'a steady dive at pitch {-pitch:+.3g} rad', -pitch),
+                     (f'a steady climb at pitch {pitch:+.3g} rad', pitch)):
+        w = root(lambda v: heave_residual(v, th), -span, span) if heave else 0.0
+        cases.append((name, fin(w, th) if w is not None else math.inf))
+    if heave and abs(pt.depth_row[0]) > 0.0:
+        k = -pt.depth_row[2] / pt.depth_row[0]      # level: w = k theta
+        th = root(lambda t: heave_residual(k * t, t), -1.2, 1.2)
+        cases.append(('holding depth level', fin(k * th, th) if th is not None else math.inf))
+    case, d = max(cases, key=lambda c: abs(c[1]))
+    return FinAuthority(pt.speed, float(usable), abs(m_d) * float(usable), abs(d),
+                        abs(m_d) * abs(d), case, c_q if pt.trim else None)
+
+
 def load_family(path):
     """[(LinearPoint, PlantModel, relative_ci)] and the noise levels of a ``family.yaml``."""
     import yaml
@@ -887,6 +959,10 @@ def load_family(path):
                                  drag)
             else:
                 pt = LinearPoint.from_model(float(e['speed']), model)
+            co = e.get('coefficients') or {}
+            names = ('c_w', 'c_q') if len(pt.b) == 3 else ('c_q',)
+            if all(k in co for k in names):
+                pt = replace(pt, trim=tuple(float(co[k][0]) for k in names))
             out.append((pt, model, float(e.get('relative_ci', 0.0))))
         except (KeyError, TypeError, ValueError) as err:
             raise ConfigError(f'{path}: family[{i}]: {err}') from None
@@ -1049,6 +1125,22 @@ def main(argv=None):
                   'with the latency budget (second table: the fin loop with both loops closed '
                   'for a heave-pitch fit)', file=sys.stderr)
         missed = sorted(set(missed) | set(missed_nl) | set(raised))
+    auth = [fin_authority(pt.linear, act.limit, res.pitch_limit) for pt in res.points]
+    table += ['', '| U m/s | fin authority (static, from the fit): usable fin rad | its moment '
+              'rad/s^2 (per unit I_yy) | trim c_q rad/s^2 | fin needed rad | moment needed '
+              'rad/s^2 | worst case | holds |', '|' + '---|' * 8]
+    for a in auth:
+        table.append(f'| {a.speed:g} | {a.usable:.4g} | {a.fin_moment:.4g} | '
+                     f'{"none in the fit" if a.trim is None else f"{a.trim:+.4g}"} | '
+                     f'{a.needed:.4g} | {a.moment:.4g} | {a.case} | '
+                     f'{"yes" if a.ok else "NO: MISSED"} |')
+    for a in auth:
+        if not a.ok:
+            print(f'tune: WARN: at {a.speed:g} m/s the usable fin ({a.usable:.4g} rad, '
+                  f'{a.fin_moment:.4g} rad/s^2) cannot hold the vehicle: {a.case} needs '
+                  f'{a.needed:.4g} rad ({a.moment:.4g} rad/s^2; the trim c_q of the fit '
+                  f'{0.0 if a.trim is None else a.trim:+.4g} rad/s^2)', file=sys.stderr)
+    missed = sorted(set(missed) | {a.speed for a in auth if not a.ok})
     head = (f'# Tuned by `tune {os.path.basename(args.family)}`: actuator {act.limit} rad, '
             f'{act.rate_limit} rad/s, lag {act.time_constant} s, latency budget '
             f'{act.latency} s; design speed {res.design_speed:g} m/s\n'

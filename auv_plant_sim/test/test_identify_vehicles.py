@@ -242,7 +242,11 @@ def test_tune_limits_the_fin_to_a_stated_stall_angle(tmp_path, capsys):
     p = yaml.safe_load(text)['depth_controller']['ros__parameters']
     assert p['delta_limit'] == pytest.approx(0.2)
     free = tmp_path / 'free.yaml'
+    capsys.readouterr()
     tune_main([str(fam_path), '--out', str(free), '--criteria', 'issue13'])
+    # The healthy REMUS at 1.5 m/s: the fin holds it (no fin-authority WARN) with either fin.
+    assert 'cannot hold the vehicle' not in capsys.readouterr().err
+    assert 'NO: MISSED' not in out.read_text() + free.read_text()
     q = yaml.safe_load(free.read_text())['depth_controller']['ros__parameters']
     assert q['delta_limit'] == pytest.approx(0.4)
     # The held pitch is the fin's DC authority x the usable angle (capped at 1.2 rad).
@@ -258,3 +262,45 @@ def test_tune_limits_the_fin_to_a_stated_stall_angle(tmp_path, capsys):
         tune_main([str(fam_path), '--out', str(out), '--stall-angle', '-1'])
     err = capsys.readouterr().err.strip().splitlines()
     assert '--stall-angle' in err[-1]
+
+
+def test_the_fin_authority_check_flags_a_stalling_fin_against_the_fitted_trim():
+    """fin_authority on identify's fits: the REMUS variant whose fin stalls at 0.1745 rad
+    (with a 1 N m nose-up trim and 2 N of buoyancy) cannot leave the surface level at
+    1.0 m/s: the fitted trim c_q (0.130 rad/s^2) needs 0.184 rad of fin (acceptance: the
+    vehicle stays at the surface, nose up). The same fit with the 0.4 rad fin, that vehicle
+    at 1.5 m/s' scale (U^2), and the healthy REMUS at 1.5 m/s with either fin are held."""
+    from pathlib import Path
+
+    from auv_depth_control.autotune import fin_authority, load_family
+    data = Path(__file__).parent / 'data'
+    stall = load_family(str(data / 'remusB_family_1.0.yaml'))[0][0][0]
+    a = fin_authority(stall, 0.1745, 0.31)
+    assert not a.ok and a.case.startswith('leaving the surface')
+    assert a.trim == pytest.approx(0.130, abs=0.005)
+    assert a.needed == pytest.approx(0.184, abs=0.005)
+    assert a.fin_moment < a.moment
+    assert fin_authority(stall, 0.4, 0.31).ok
+    assert fin_authority(stall.at_speed(1.5), 0.1745, 0.31).ok
+    healthy = load_family(str(data / 'remus_family_1.5.yaml'))[0][0][0]
+    for usable in (0.1745, 0.4):
+        h = fin_authority(healthy, usable, 0.31)
+        assert h.ok and 'dive' in h.case, h
+
+
+def test_tune_warns_and_exits_1_where_the_fin_cannot_hold_the_vehicle(tmp_path, capsys):
+    """tune on the stalling REMUS variant's fit at 1.0 m/s with --stall-angle 0.1745: the
+    fin-authority table says NO there, a WARN line names the speed and the case, and the
+    exit status is 1."""
+    from pathlib import Path
+    fam_path = Path(__file__).parent / 'data' / 'remusB_family_1.0.yaml'
+    out = tmp_path / 'stall.yaml'
+    capsys.readouterr()
+    rc = tune_main([str(fam_path), '--out', str(out), '--criteria', 'issue13',
+                    '--stall-angle', '0.1745'])
+    err = capsys.readouterr().err
+    assert rc == 1
+    warn = [r for r in err.splitlines() if r.startswith('tune: WARN: at 1 m/s')]
+    assert warn and 'cannot hold the vehicle' in warn[0] and 'surface' in warn[0], err
+    row = [r for r in out.read_text().splitlines() if 'leaving the surface' in r]
+    assert row and 'NO: MISSED' in row[0]
