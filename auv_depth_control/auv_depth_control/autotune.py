@@ -43,7 +43,8 @@ from auv_depth_control.pid import PidGains
 
 __all__ = ['Actuator', 'Criteria', 'Targets', 'FinLoopPlant', 'OuterPath',
            'fin_loop_margins', 'extrapolate', 'LinearPoint', 'PointDesign', 'TuneResult',
-           'tune_family', 'overlay', 'load_family', 'FinAuthority', 'fin_authority', 'main']
+           'tune_family', 'overlay', 'load_family', 'FinAuthority', 'fin_authority',
+           'surface_departure', 'main']
 
 # The outer loop's frequency grid.
 W = np.logspace(-3, 2.5, 1500)
@@ -877,22 +878,66 @@ class FinAuthority:
     moment: float
     case: str
     trim: object
+    # surface_departure: True / False, None where not modelled (a pitch fit: no heave row).
+    departs: object = None
+    depart_note: str = ''
 
     @property
     def ok(self) -> bool:
         # 0.1 %: the design's planned pitch uses the whole fin at its weakest point (equal
         # by construction where the fit has no trim).
-        return self.needed <= self.usable * (1.0 + 1e-3)
+        return self.needed <= self.usable * (1.0 + 1e-3) and self.departs is not False
 
 
-def fin_authority(pt: LinearPoint, usable: float, pitch: float) -> FinAuthority:
+def surface_departure(pt: LinearPoint, act: Actuator, horizon=60.0, dt=0.01):
+    """(departs, note): the identified heave-pitch rows (trim and cross-flow drag included)
+    started level at the surface, w = q = theta = 0, the fin driven to the usable angle
+    nose-down through the actuator's rate limit and lag (the most a controller can do), the
+    surface holding the heave while the vehicle presses up against it (depth 0, z_dot >= 0:
+    w set so that the depth row gives z_dot = 0). Departs: 0.5 m deep, nose down, before the
+    pitch runs nose-up past 0.8 rad. At low speed the Munk moment of the surface-held heave
+    (M_w U theta) can beat the fin once the trim has lifted the nose during the fin's travel:
+    the static balance at theta = 0 does not see that. (None, why) for a pitch fit. Not
+    modelled: wave-making, the hull leaving the water, a fin stall the data did not reach."""
+    if len(pt.b) != 3:
+        return None, 'a pitch fit has no heave row: the surface start is not modelled'
+    c_w, c_q = pt.trim if pt.trim else (0.0, 0.0)
+    z_ww, z_qq, m_ww, m_qq = pt.drag if pt.drag else (0.0, 0.0, 0.0, 0.0)
+    sign = -math.copysign(1.0, float(pt.b[1]))    # the fin that pitches the nose down
+    lag = 1.0 - math.exp(-dt / act.time_constant) if act.time_constant > 0.0 else 1.0
+    x, z, d, cmd = np.zeros(3), 0.0, 0.0, 0.0
+    for k in range(int(horizon / dt)):
+        cmd = min(cmd + act.rate_limit * dt, act.limit)
+        d += (cmd - d) * lag
+        w, q, _ = x
+        xd = pt.a @ x + pt.b * (sign * d)
+        xd[0] += z_ww * w * abs(w) + z_qq * q * abs(q) + c_w
+        xd[1] += m_ww * w * abs(w) + m_qq * q * abs(q) + c_q
+        x = x + dt * xd
+        zd = float(pt.depth_row @ x)
+        z += dt * zd
+        if z <= 0.0:
+            z = 0.0
+            if zd < 0.0:
+                x[0] -= zd / pt.depth_row[0]
+        if x[2] > 0.8:
+            return False, (f'from the surface the nose runs up past 0.8 rad after '
+                           f'{(k + 1) * dt:.3g} s with the fin at {act.limit:g} rad nose-down')
+        if z >= 0.5 and x[2] < 0.0:
+            return True, f'leaves the surface nose-down in {(k + 1) * dt:.3g} s'
+    return False, f'still at {z:.2g} m after {horizon:g} s with the fin at {act.limit:g} rad'
+
+
+def fin_authority(pt: LinearPoint, usable: float, pitch: float,
+                  act: Actuator = None) -> FinAuthority:
     """The fin angle the identified rows need, at q = 0, to balance the pitch moment: leaving
     the surface level (w = q = theta = 0, the surface holding the heave: the trim c_q
     alone), holding depth level (depth row 0; heave-pitch fit), and a steady dive and climb at
     the planned pitch +-``pitch`` (heave and pitch rows balanced, cross-flow drag included);
     the worst case against ``usable`` = min(--limit, --stall-angle). Static only (no
     transient reserve), and linear in the fin: a fin that loses lift below ``usable`` and the
-    data did not reach is not seen (hence --stall-angle)."""
+    data did not reach is not seen (hence --stall-angle). With ``act`` (limit = ``usable``),
+    also surface_departure (a heave-pitch fit)."""
     from scipy.optimize import brentq
     heave = len(pt.b) == 3
     r = 1 if heave else 0
@@ -924,8 +969,9 @@ def fin_authority(pt: LinearPoint, usable: float, pitch: float) -> FinAuthority:
         th = root(lambda t: heave_residual(k * t, t), -1.2, 1.2)
         cases.append(('holding depth level', fin(k * th, th) if th is not None else math.inf))
     case, d = max(cases, key=lambda c: abs(c[1]))
+    departs, note = surface_departure(pt, act) if act is not None else (None, 'not run')
     return FinAuthority(pt.speed, float(usable), abs(m_d) * float(usable), abs(d),
-                        abs(m_d) * abs(d), case, c_q if pt.trim else None)
+                        abs(m_d) * abs(d), case, c_q if pt.trim else None, departs, note)
 
 
 def load_family(path):
@@ -1125,17 +1171,21 @@ def main(argv=None):
                   'with the latency budget (second table: the fin loop with both loops closed '
                   'for a heave-pitch fit)', file=sys.stderr)
         missed = sorted(set(missed) | set(missed_nl) | set(raised))
-    auth = [fin_authority(pt.linear, act.limit, res.pitch_limit) for pt in res.points]
+    auth = [fin_authority(pt.linear, act.limit, res.pitch_limit, act) for pt in res.points]
     table += ['', '| U m/s | fin authority (static, from the fit): usable fin rad | its moment '
               'rad/s^2 (per unit I_yy) | trim c_q rad/s^2 | fin needed rad | moment needed '
-              'rad/s^2 | worst case | holds |', '|' + '---|' * 8]
+              'rad/s^2 | worst case | from the surface, full fin | holds |', '|' + '---|' * 9]
     for a in auth:
         table.append(f'| {a.speed:g} | {a.usable:.4g} | {a.fin_moment:.4g} | '
                      f'{"none in the fit" if a.trim is None else f"{a.trim:+.4g}"} | '
-                     f'{a.needed:.4g} | {a.moment:.4g} | {a.case} | '
+                     f'{a.needed:.4g} | {a.moment:.4g} | {a.case} | {a.depart_note} | '
                      f'{"yes" if a.ok else "NO: MISSED"} |')
     for a in auth:
-        if not a.ok:
+        if a.departs is False:
+            print(f'tune: WARN: at {a.speed:g} m/s the usable fin ({a.usable:.4g} rad) cannot '
+                  f'take the vehicle down from the surface on the fit: {a.depart_note}',
+                  file=sys.stderr)
+        if not a.needed <= a.usable * (1.0 + 1e-3):
             print(f'tune: WARN: at {a.speed:g} m/s the usable fin ({a.usable:.4g} rad, '
                   f'{a.fin_moment:.4g} rad/s^2) cannot hold the vehicle: {a.case} needs '
                   f'{a.needed:.4g} rad ({a.moment:.4g} rad/s^2; the trim c_q of the fit '

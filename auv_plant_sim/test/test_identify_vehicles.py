@@ -266,26 +266,33 @@ def test_tune_limits_the_fin_to_a_stated_stall_angle(tmp_path, capsys):
 
 def test_the_fin_authority_check_flags_a_stalling_fin_against_the_fitted_trim():
     """fin_authority on identify's fits: the REMUS variant whose fin stalls at 0.1745 rad
-    (with a 1 N m nose-up trim and 2 N of buoyancy) cannot leave the surface level at
-    1.0 m/s: the fitted trim c_q (0.130 rad/s^2) needs 0.184 rad of fin (acceptance: the
-    vehicle stays at the surface, nose up). The same fit with the 0.4 rad fin, that vehicle
-    at 1.5 m/s' scale (U^2), and the healthy REMUS at 1.5 m/s with either fin are held."""
+    (with a 1 N m nose-up trim and 2 N of buoyancy) cannot leave the surface at 1.0 m/s:
+    statically the fitted trim c_q (0.130 rad/s^2) needs 0.184 rad of fin, and on the fit
+    started at the surface the nose runs up (acceptance: it stays at the surface, nose up).
+    With a 0.25 rad fin the static balance holds, but the surface start still fails, as the
+    true vehicle did with its fin at 0.25 rad; with 0.4 rad it dives (the true vehicle too).
+    The same vehicle at 1.5 m/s (U^2) and the healthy REMUS at 1.5 m/s are held."""
     from pathlib import Path
 
-    from auv_depth_control.autotune import fin_authority, load_family
+    from auv_depth_control.autotune import Actuator, fin_authority, load_family
     data = Path(__file__).parent / 'data'
+
+    def check(pt, usable):
+        return fin_authority(pt, usable, 0.31, Actuator(limit=usable))
     stall = load_family(str(data / 'remusB_family_1.0.yaml'))[0][0][0]
-    a = fin_authority(stall, 0.1745, 0.31)
-    assert not a.ok and a.case.startswith('leaving the surface')
+    a = check(stall, 0.1745)
+    assert not a.ok and a.departs is False and a.case.startswith('leaving the surface')
     assert a.trim == pytest.approx(0.130, abs=0.005)
     assert a.needed == pytest.approx(0.184, abs=0.005)
     assert a.fin_moment < a.moment
-    assert fin_authority(stall, 0.4, 0.31).ok
-    assert fin_authority(stall.at_speed(1.5), 0.1745, 0.31).ok
+    b = check(stall, 0.25)
+    assert b.needed < b.usable and b.departs is False and not b.ok
+    assert check(stall, 0.4).ok
+    assert check(stall.at_speed(1.5), 0.1745).ok
     healthy = load_family(str(data / 'remus_family_1.5.yaml'))[0][0][0]
     for usable in (0.1745, 0.4):
-        h = fin_authority(healthy, usable, 0.31)
-        assert h.ok and 'dive' in h.case, h
+        h = check(healthy, usable)
+        assert h.ok and h.departs and 'dive' in h.case, h
 
 
 def test_tune_warns_and_exits_1_where_the_fin_cannot_hold_the_vehicle(tmp_path, capsys):
@@ -301,6 +308,7 @@ def test_tune_warns_and_exits_1_where_the_fin_cannot_hold_the_vehicle(tmp_path, 
     err = capsys.readouterr().err
     assert rc == 1
     warn = [r for r in err.splitlines() if r.startswith('tune: WARN: at 1 m/s')]
-    assert warn and 'cannot hold the vehicle' in warn[0] and 'surface' in warn[0], err
+    assert any('cannot hold the vehicle' in r and 'surface' in r for r in warn), err
+    assert any('cannot take the vehicle down from the surface' in r for r in warn), err
     row = [r for r in out.read_text().splitlines() if 'leaving the surface' in r]
     assert row and 'NO: MISSED' in row[0]
