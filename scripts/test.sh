@@ -8,7 +8,10 @@
 #      the workers overlap that waiting. Each worker takes its own block of 10 ROS domains
 #      (test/ros_helpers.py: ROS_DOMAIN_ID=D gives worker k D+10k..D+10k+9, or set the block
 #      starts with AUV_TEST_DOMAINS=A,B,...), so workers never see each other.
-#   2. the `timing` tests (they bound a wall-clock latency), alone, in this process.
+#   2. the `timing` tests (they would bound a wall-clock latency), alone, in this process. None
+#      is marked today: the tests check behaviour by conditions, counts, order and the nodes'
+#      own stamps, with timeouts that only catch a hang, and the latencies are measured by
+#      bench/latency.py; the round runs only when some test file carries the mark.
 # With -m among the arguments the selection is yours: one round, on the workers.
 # The exit code is the first failing round's; exit 5 (no tests collected) is a failure too,
 # unless only the timing round found none.
@@ -58,7 +61,7 @@ done
 timing_files=()
 if [ "$own_paths" -eq 0 ]; then
   mapfile -t timing_files < <(grep -l -E 'pytest\.mark\.timing' \
-    test/test_*.py auv_plant_sim/test/test_*.py auv_depth_control/test/test_*.py)
+    test/test_*.py auv_plant_sim/test/test_*.py auv_depth_control/test/test_*.py || true)
 fi
 
 status=0
@@ -67,7 +70,9 @@ if [ "$own_marks" -eq 1 ]; then
 else
   python -m pytest "${xdist[@]}" -m 'not timing' "$@" || status=$?
   timing=0
-  python -m pytest -m timing "$@" "${timing_files[@]}" || timing=$?
+  if [ "$own_paths" -eq 1 ] || [ "${#timing_files[@]}" -gt 0 ]; then
+    python -m pytest -m timing "$@" "${timing_files[@]}" || timing=$?
+  fi
   if [ "$timing" -eq 5 ] && [ "$status" -ne 5 ]; then timing=0; fi   # none among the paths
   if [ "$status" -eq 0 ]; then status=$timing; fi
 fi

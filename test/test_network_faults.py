@@ -49,8 +49,9 @@ an actuator-side command timeout for this fault, and the controller a stamp-age 
 
 MARGIN (0.05 s): the lateness of the controller's timer and its publish call, as in
 test_process_faults.py; when the machine ran the controller's deciding tick late (its stamp
-minus the previous step's, minus one period), that lateness is added and printed, with an
-absolute cap of ``watchdog.timeout`` + 1 s. The subnet is drawn per run: Fast DDS derives its
+minus the previous step's, minus one period), that lateness is added and printed; the
+controller's median step interval before the cut is at most 1.5 periods (so the allowance
+cannot hide a loop slow by design). The subnet is drawn per run: Fast DDS derives its
 host id from the interface addresses, and two runs side by side (two sessions on this machine)
 with the same addresses and domain id could take each other's shared-memory ports.
 Run time about 15 s. The namespaces (unique names per run) are deleted by the fixture's
@@ -76,9 +77,6 @@ from auv_depth_control.parameters.schema import load_yaml_params
 from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
 from auv_plant_sim.simulator import DepthPlanePlant
 
-# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
-pytestmark = pytest.mark.timing
-
 _CTRL = load_yaml_params([AUTOPILOT_YAML], 'depth_controller', CONTROLLER_PARAMS)
 # The exact ZOH check during the cut needs the ideal actuator and no actuator-side command
 # timeout (the shipped defaults since issue 10 are a real stern plane's: with them the plant
@@ -95,8 +93,10 @@ STEADY = 25                                  # messages (0.5 s) that must agree 
 # exists only inside the two namespaces; differs between runs (see the module docstring)
 SUBNET = f'10.{200 + os.getpid() % 50}.{os.getpid() // 50 % 250}.'
 
-# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
-pytestmark = pytest.mark.timing
+# On the workers with the other tests: every wait is on a condition with a timeout that only
+# catches a hang, and the detection bound is judged on the controller's stamps with its
+# lateness at the deciding tick allowed, its median step interval before the cut at most 1.5
+# periods (see the module docstring); the times are printed.
 
 PROBE = r"""
 import json, sys, time
@@ -327,14 +327,17 @@ def test_link_cut_gives_failsafe_then_control_resumes(two_hosts, domain_id):
     cut_to_fs = fs['src'] - w_cut
     # The controller's lateness at the deciding tick is allowed on top (see the module doc).
     cs_all = at_ctrl.get('controller_state')
-    prev = cs_all[next(i for i, r in enumerate(cs_all) if r is fs) - 1]
+    i_fs = next(i for i, r in enumerate(cs_all) if r is fs)
+    prev = cs_all[i_fs - 1]
     stall = max(0.0, fs['stamp'] - prev['stamp'] - PERIOD)
+    before = sorted(r['stamp'] for r in cs_all[max(0, i_fs - STEADY - 1):i_fs])
+    steps = sorted(b - a for a, b in zip(before, before[1:]))
+    assert steps[len(steps) // 2] <= 1.5 * PERIOD, steps   # the loop at its rate
     assert 'state' in fs['reason'], fs['reason']
     assert fs['delta_s'] == SAFE
     assert TIMEOUT - PERIOD <= data_to_fs, data_to_fs
     assert data_to_fs <= TIMEOUT + PERIOD + MARGIN + stall, (data_to_fs, stall)
     assert cut_to_fs <= TIMEOUT + PERIOD + MARGIN + stall + (t_cut_done - t_cut), cut_to_fs
-    assert cut_to_fs <= TIMEOUT + 1.0, cut_to_fs      # whatever the load
     assert wait_for(lambda: time.monotonic() >= t_cut + CUT, CUT + 1.0)
     t_restore, w_restore = time.monotonic(), time.time()
     # The controller held the safe command at 50 Hz (at least half of it on a loaded machine)

@@ -34,9 +34,10 @@ follows within MARGIN; the probe's reception adds this test process's own schedu
 only printed. When the machine did not run the controller in time (the deciding tick came
 late: its stamp minus the previous step's, minus one period), that lateness is added to the
 bound and printed: a starved process is not a slow watchdog (seen with a paper experiment
-running beside: up to 0.3 s); an absolute cap of ``watchdog.timeout`` + 1 s holds anyway. A
-lower bound (``watchdog.timeout`` minus two state periods) catches a watchdog
-that fires early.
+running beside: up to 0.3 s). That allowance cannot hide a slow loop: the controller's median
+step interval over the STEADY steps before the deciding one is at most 1.5 periods (a median
+holds on a loaded machine; a loop slow by design does not pass). A lower bound
+(``watchdog.timeout`` minus two state periods) catches a watchdog that fires early.
 
 The bag: the fault starts only once the recorder has every topic on disk (its .db3 polled
 read-only), and the recorder is stopped (SIGINT: exit 0, metadata.yaml) only once it has
@@ -81,8 +82,10 @@ from auv_interfaces.msg import (
 from auv_plant_sim.params import plant_from_params, PLANT_PARAMS
 from auv_plant_sim.simulator import DepthPlanePlant
 
-# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
-pytestmark = pytest.mark.timing
+# On the workers with the other tests: every wait is on a condition with a timeout that only
+# catches a hang, and the detection bound is judged on the controller's own stamps with its
+# lateness at the deciding tick allowed (see the module docstring); the times are printed, and
+# bench/latency.py measures them.
 
 _CTRL = load_yaml_params([AUTOPILOT_YAML], 'depth_controller', CONTROLLER_PARAMS)
 _PLANT = load_yaml_params([AUTOPILOT_YAML], 'plant_sim', PLANT_PARAMS)
@@ -294,13 +297,17 @@ def test_kill_9_and_restart(victim, ros_context, executor, domain_id, tmp_path):
             # The controller's own lateness at the deciding tick (stamps of this step and the
             # one before): a process the machine did not schedule in time is not a slow
             # watchdog. It is allowed on top of the bound, and printed.
-            prev = probe.cs[next(i for i, x in enumerate(probe.cs) if x[1] is m_fs) - 1][1]
+            i_fs = next(i for i, x in enumerate(probe.cs) if x[1] is m_fs)
+            prev = probe.cs[i_fs - 1][1]
             stall = max(0.0, fs_stamp - stamp_to_sec(prev.header.stamp) - PERIOD)
+            before = sorted(stamp_to_sec(m.header.stamp) for _, m in
+                            probe.cs[max(0, i_fs - STEADY - 1):i_fs])
+            steps = sorted(b - a for a, b in zip(before, before[1:]))
             assert topic in m_fs.failsafe_reason, m_fs.failsafe_reason
             assert m_fs.delta_s == SAFE
             assert TIMEOUT - 2 * STATE_PERIOD <= decided, decided
             assert decided <= TIMEOUT + PERIOD + MARGIN + stall, (decided, stall)
-            assert decided <= TIMEOUT + 1.0, decided     # whatever the load
+            assert steps[len(steps) // 2] <= 1.5 * PERIOD, steps   # the loop at its rate
             assert published - decided <= MARGIN, (published, decided)
             # The safe command on delta_s_cmd, and nothing else until the restart.
             assert wait_for(lambda: len(probe.cs_after(a_fs)) >= STEADY

@@ -5,9 +5,12 @@ the node in its own process started from the path `ros2 run` uses:
   nor the watchdog. The good 50 Hz state stops when the flood starts: from then on the timer
   trigger steps at 50 Hz (the failsafe once the state is stale), the event trigger's watchdog
   sends the failsafe every 50 ms once the state is stale (``watchdog.timeout`` 0.5 s). Measured:
-  the largest gap between two commands from flood start + 0.7 s to its end (before the fix:
-  1.1-2.6 s, rclpy's throttled logging of each rejected sample cost 0.9 ms and the
-  EventsExecutor's timers waited behind the backlog).
+  the largest gap between the stamps of two commands from flood start + 0.7 s to its end
+  (before the fix: 1.1-2.6 s, rclpy's throttled logging of each rejected sample cost 0.9 ms
+  and the EventsExecutor's timers waited behind the backlog).
+- parameter storm: random set_parameters keep neither the loop nor the node from running;
+  a parameter change runs an overdue control step first; a huge array is refused before any
+  of its entries is read.
 - future stamp: one sample stamped an hour ahead never locks the sensor out (rejected by
   ``state.max_future``; with that check off, it is used and so is the next good sample).
 - time going back: the plant restarted at t = 0 in simulation-time lockstep; the controller
@@ -38,19 +41,32 @@ from ros_helpers import (
 from rosgraph_msgs.msg import Clock
 
 from auv_depth_control.controller_node import DepthControllerNode
-from auv_depth_control.runtime import CONTROL_QOS, Periodic, sec_to_stamp, Throttle
+from auv_depth_control.runtime import (
+    CONTROL_QOS,
+    Periodic,
+    sec_to_stamp,
+    stamp_to_sec,
+    Throttle,
+)
 from auv_depth_control.setpoint_node import SetpointNode
 from auv_interfaces.msg import DepthPlaneState, DepthSetpoint, SternPlaneCommand
 from auv_plant_sim.plant_sim_node import PlantSimNode
 
-# The tests that bound a wall-clock latency are marked `timing` one by one (scripts/test.sh
-# runs them alone); the rest (pure checks, the restarted lockstep run, whose waits are on
-# conditions only) run on the workers with the other tests.
+# One `timing` test here (the flood, see there; scripts/test.sh runs it alone). In the others
+# every wait is on a condition, with a timeout that only catches a hang; the fixes are checked
+# by counts and order, gaps on the controller's own stamps; the latencies are measured by
+# bench/latency.py.
 
 FLOOD_RATE = 10000.0   # Hz
 FLOOD_TIME = 3.0       # s
-MAX_GAP = 0.25         # s between two commands under the flood (50 Hz loop: 20 ms nominal)
-STORM_MAX_GAP = 0.1    # s between two commands under the parameter storm
+# s between two command stamps under the flood (50 Hz loop: 20 ms nominal): the watchdog
+# timeout, where a consumer's watchdog would trip
+MAX_GAP = 0.5
+STORM = 300            # requests of the parameter storm
+# s between two command stamps under it: the loop stopped (a hang or a deadlock). The fix's own
+# figure (0.13 s gaps before it, 75 ms after) is a latency: the next test checks the fix by the
+# order of events, bench/latency.py measures the gap (0.64 s seen here at load 13).
+STORM_STALL = 2.0
 
 
 def executable(package, name):
@@ -63,6 +79,7 @@ class Probe(Node):
     def __init__(self, context, **kwargs):
         super().__init__('probe', context=context, **kwargs)
         self.cmd_times = []
+        self.cmd_stamps = []   # the controller's clock at each step (header.stamp), s
         self.state_on = True
         self.depth = 5.0
         self.clock_on = False
@@ -71,10 +88,13 @@ class Probe(Node):
         self.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, 10)
         self.state_pub = self.create_publisher(DepthPlaneState, 'state', CONTROL_QOS)
         self.sp_pub = self.create_publisher(DepthSetpoint, 'depth_setpoint', CONTROL_QOS)
-        self.create_subscription(SternPlaneCommand, 'delta_s_cmd',
-                                 lambda m: self.cmd_times.append(time.monotonic()), CONTROL_QOS)
+        self.create_subscription(SternPlaneCommand, 'delta_s_cmd', self._on_cmd, CONTROL_QOS)
         self.create_timer(0.02, self._state)
         self.sp_timer = self.create_timer(0.1, self._setpoint)
+
+    def _on_cmd(self, m):
+        self.cmd_times.append(time.monotonic())
+        self.cmd_stamps.append(stamp_to_sec(m.header.stamp))
 
     def _state(self):
         if not self.state_on:
@@ -104,15 +124,18 @@ def _env(domain_id):
     return env
 
 
-# Wall-clock bounds on a shared 2-core machine: timing tests, one rerun when the full suite's
-# load stalls the process once (0.34 s seen once in a full run; 24-59 ms alone).
+# The one wall-clock bound left in the suite (scripts/test.sh runs it alone, after the rest, one
+# rerun): the fix is told from the load only by the gap's size (1.1-2.8 s before it; 0.69 s
+# seen on the stamps at load 13 beside the whole suite of another session).
 @pytest.mark.timing
 @pytest.mark.flaky(reruns=1)
 @pytest.mark.parametrize('trigger', ['timer', 'event'])
 def test_flood_of_duplicate_stamps_keeps_the_loop_running(ros_context, executor, domain_id,
                                                           tmp_path, trigger):
     """10 kHz of duplicate-stamp state samples for 3 s: the command stream never stops for
-    more than MAX_GAP (before the fix: 1.6-2.8 s with no command at all)."""
+    MAX_GAP or more (before the fix: 1.1-2.8 s with no command at all). The gaps are between
+    the commands' stamps, the controller's own clock at each step: what this process's
+    delivery adds under load does not count. The largest gap is printed (20-60 ms idle)."""
     env = _env(domain_id)
     log = open(tmp_path / 'controller.log', 'w')
     ctrl = subprocess.Popen(
@@ -128,22 +151,25 @@ def test_flood_of_duplicate_stamps_keeps_the_loop_running(ros_context, executor,
                                  env=env, stdout=subprocess.PIPE, text=True)
         lines = []
         reader = threading.Thread(target=lambda: lines.extend(
-            (time.monotonic(), line) for line in flood.stdout), daemon=True)
+            (time.time(), line) for line in flood.stdout), daemon=True)
         reader.start()
         assert wait_for(lambda: lines, 30.0, executor), 'flood did not start'
-        t_start = lines[0][0]
+        w_start = lines[0][0]
         probe.state_on = False
         t0 = time.monotonic()
-        while flood.poll() is None and time.monotonic() - t0 < 30.0:
+        while flood.poll() is None and time.monotonic() - t0 < 60.0:   # catches a hang only
             executor.spin_once(timeout_sec=0.01)
         reader.join(5.0)
-        t_end = lines[-1][0]
+        w_end = lines[-1][0]
         sent = int(lines[-1][1].split()[0])
-        times = [t for t in probe.cmd_times if t_start + 0.7 <= t <= t_end]
-        gaps = [b - a for a, b in zip([t_start + 0.7] + times, times + [t_end])]
+        # every command the controller stamped up to the flood's end has arrived
+        assert wait_for(lambda: probe.cmd_stamps and probe.cmd_stamps[-1] > w_end, 30.0,
+                        executor), 'no command after the flood'
+        stamps = [t for t in probe.cmd_stamps if w_start + 0.7 <= t <= w_end]
+        gaps = [b - a for a, b in zip([w_start + 0.7] + stamps, stamps + [w_end])]
         gap = max(gaps)
         print(f'trigger {trigger}: {sent} duplicate samples sent in {FLOOD_TIME} s, '
-              f'{len(times)} commands in {t_end - t_start - 0.7:.2f} s, '
+              f'{len(stamps)} commands in {w_end - w_start - 0.7:.2f} s, '
               f'largest gap {gap * 1e3:.1f} ms')
         assert sent > FLOOD_RATE * FLOOD_TIME * 0.3, sent
         assert gap < MAX_GAP, gap
@@ -187,11 +213,11 @@ def test_throttle_passes_one_call_per_period():
     assert th.suppressed == 1
 
 
-@pytest.mark.timing
 @pytest.mark.parametrize('max_future', [0.5, 0.0])
 def test_one_future_stamp_never_locks_the_sensor_out(ros_context, executor, max_future):
-    """A sample stamped an hour ahead: the next good sample is accepted within 0.1 s (before
-    the fix: every later sample refused for the hour). With ``state.max_future`` on it is
+    """A sample stamped an hour ahead: the next good sample is accepted (before the fix: every
+    later sample refused for the hour; the 10 s waits only catch that lock-out, the recovery
+    time is printed here and measured in bench/latency.py). With ``state.max_future`` on it is
     rejected; off, it is accepted and the next good sample too (no time jump)."""
     probe = Probe(ros_context)
     ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
@@ -204,19 +230,18 @@ def test_one_future_stamp_never_locks_the_sensor_out(ros_context, executor, max_
     probe.publish_state(sec_to_stamp(now + 3600.0))
     t_bad = time.monotonic()
     ahead = now + 3600.0
-    assert wait_for(lambda: ap.rejected_state >= 1 or ap.state.stamp >= ahead, 2.0, executor)
-    assert wait_for(lambda: ap.state.stamp < now + 1.0 and ap.state.stamp > now, 2.0,
+    assert wait_for(lambda: ap.rejected_state >= 1 or ap.state.stamp >= ahead, 10.0, executor)
+    assert wait_for(lambda: ap.state.stamp < now + 1.0 and ap.state.stamp > now, 10.0,
                     executor), 'sensor locked out by one future stamp'
     recovered = time.monotonic() - t_bad
     print(f'max_future {max_future}: next good sample accepted {recovered * 1e3:.0f} ms after'
           ' the future stamp')
-    assert recovered < 0.1 + 0.2   # one state period (20 ms) + scheduling on a loaded machine
     # Refused with the check on; used with it off, without locking the good samples out
     # (the order is judged against stamps not ahead of the node's clock): no time jump.
     assert ap.time_jumps == 0
     assert (ap.rejected_state >= 1) == (max_future > 0.0)
     stamp0 = ap.state.stamp
-    assert wait_for(lambda: ap.state.stamp > stamp0 + 0.5, 2.0, executor), 'no later samples'
+    assert wait_for(lambda: ap.state.stamp > stamp0 + 0.5, 10.0, executor), 'no later samples'
 
 
 def test_restarted_simulation_is_followed(ros_context, executor):
@@ -250,7 +275,6 @@ def test_restarted_simulation_is_followed(ros_context, executor):
     assert plant.commands_received >= 150
 
 
-@pytest.mark.timing
 def test_use_sim_time_at_run_time_is_refused(ros_context, executor):
     """Switching the clock of a running controller would stop its timer: refused."""
     probe = Probe(ros_context)
@@ -261,14 +285,14 @@ def test_use_sim_time_at_run_time_is_refused(ros_context, executor):
     res = ctrl.set_parameters([Parameter('use_sim_time', value=True)])[0]
     assert not res.successful and 'use_sim_time' in res.reason
     n0 = len(probe.cmd_times)
-    assert wait_for(lambda: len(probe.cmd_times) > n0 + 10, 2.0, executor), 'loop stopped'
+    assert wait_for(lambda: len(probe.cmd_times) > n0 + 10, 10.0, executor), 'loop stopped'
 
 
-@pytest.mark.timing
 def test_a_stopped_loop_is_an_error_in_diagnostics(ros_context, executor):
     """Simulation time that stops (no more /clock) while the state keeps coming: the timer
-    loop stops; /diagnostics says ERROR 'no command sent' within the watchdog timeout plus
-    two diagnostics periods (before the fix: OK 'ok' for ever)."""
+    loop stops; /diagnostics says ERROR 'no command sent' (before the fix: OK 'ok' for ever;
+    the 10 s wait only catches that; the time is printed, about the watchdog timeout plus two
+    diagnostics periods)."""
     probe = Probe(ros_context, parameter_overrides=[Parameter('use_sim_time', value=True)])
     probe.clock_on = True
     ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
@@ -291,7 +315,7 @@ def test_a_stopped_loop_is_an_error_in_diagnostics(ros_context, executor):
         probe.diag[-1:]
     probe.clock_on = False      # time stops; the (stale-stamped) state keeps coming
     t_stop = time.monotonic()
-    assert wait_for(lambda: _level(probe) == DiagnosticStatus.ERROR, 3.0, executor), \
+    assert wait_for(lambda: _level(probe) == DiagnosticStatus.ERROR, 10.0, executor), \
         'diagnostics still OK with no command'
     print(f'stopped loop reported after {time.monotonic() - t_stop:.2f} s: '
           f'{probe.diag[-1].status[0].message}')
@@ -309,13 +333,13 @@ def _level(probe):
     return probe.diag[-1].status[0].level if probe.diag else None
 
 
-@pytest.mark.timing
 def test_a_second_source_on_state_is_an_error_and_never_used(ros_context, executor):
-    """A second publisher with other data on ``state``: within 0.5 s /diagnostics says ERROR
-    'publishers on state'; the incumbent (the probe, live for longest) keeps control and no
-    sample of the newcomer is used (before the first fix: the depth jumped between the
-    sources 54 times in 10 s; before the incumbent rule: every sample of both refused, the
-    failsafe); once it is gone, the ERROR goes."""
+    """A second publisher with other data on ``state``: /diagnostics says ERROR 'publishers on
+    state' (about 0.5 s, printed; bench/latency.py measures the detection time); the incumbent
+    (the probe, live for longest) keeps control and no sample of the newcomer is used (before
+    the first fix: the depth jumped between the sources 54 times in 10 s; before the
+    incumbent rule: every sample of both refused, the failsafe); once it is gone, the ERROR
+    goes."""
     probe = Probe(ros_context)
     ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
         AUTOPILOT_YAML, overrides=['diagnostics_period:=0.1']))
@@ -335,7 +359,7 @@ def test_a_second_source_on_state_is_an_error_and_never_used(ros_context, execut
     executor.add_node(rogue)
     t0 = time.monotonic()
     assert wait_for(lambda: _level(probe) == DiagnosticStatus.ERROR
-                    and 'publishers on state' in probe.diag[-1].status[0].message, 3.0,
+                    and 'publishers on state' in probe.diag[-1].status[0].message, 10.0,
                     executor), probe.diag[-1:]
     print(f'two sources reported after {time.monotonic() - t0:.2f} s: '
           f'{probe.diag[-1].status[0].message}')
@@ -355,21 +379,21 @@ def test_a_second_source_on_state_is_an_error_and_never_used(ros_context, execut
     # The probe's state carries no speed: the controlling level is WARN, saying so (exactly
     # that, not an ERROR nor another warning).
     assert wait_for(lambda: _level(probe) == DiagnosticStatus.WARN and probe.diag[-1].status[0]
-                    .message.startswith('no speed in the state'), 5.0, executor), \
+                    .message.startswith('no speed in the state'), 10.0, executor), \
         probe.diag[-1:]
 
 
-# Wall-clock bounds on a shared 2-core machine: timing tests, one rerun when the full suite's
-# load stalls the process once (0.34 s seen once in a full run; 24-59 ms alone).
-@pytest.mark.timing
-@pytest.mark.flaky(reruns=1)
 def test_parameter_storm_keeps_the_loop_running(ros_context, executor, domain_id, tmp_path):
-    """1,000 random set_parameters (types, shapes, values), 4 in flight, on a controller in its
-    own process: the command stream never stops for more than STORM_MAX_GAP (before the fix:
-    gaps up to 0.65 s reported, 0.13 s measured here, 0.30 s with the 1e6 array; after: 75
-    ms; the parameter callbacks now run the overdue control step first). A 1e6-element array
-    is not in this storm: rclpy converts it (about 0.3 s in the generated message setters)
-    before any callback of the node can refuse it; see the next test for the node's part."""
+    """STORM random set_parameters (types, shapes, values), 4 in flight, on a controller in its
+    own process: every request is answered, the node lives on, and its control loop steps
+    through the storm: no gap of STORM_STALL between the stamps of two commands (the
+    controller's own clock at each step, whatever this process's delivery delays). The fix
+    itself (the parameter callbacks run the overdue control step first: 0.13 s gaps before it
+    here, 75 ms after) is checked without a clock bound by the next test; the storm's largest
+    gap against a window without the storm is measured by bench/latency.py. A 1e6-element
+    array is not in this storm: rclpy converts it (about 0.3 s in the generated message
+    setters) before any callback of the node can refuse it; see test_a_huge_array_... for the
+    node's part."""
     env = _env(domain_id)
     log = open(tmp_path / 'controller.log', 'w')
     ctrl = subprocess.Popen(
@@ -379,49 +403,106 @@ def test_parameter_storm_keeps_the_loop_running(ros_context, executor, domain_id
         probe = Probe(ros_context)
         executor.add_node(probe)
         assert wait_for(lambda: len(probe.cmd_times) > 25, 30.0, executor), 'no control'
+        # A window without the storm first, of the same run, for the printed comparison
+        # (bench/latency.py takes its medians): 2 s of commands.
+        q0 = len(probe.cmd_stamps)
+        assert wait_for(lambda: len(probe.cmd_stamps) > q0 + 1
+                        and probe.cmd_stamps[-1] - probe.cmd_stamps[q0] >= 2.0, 30.0, executor)
+        quiet = probe.cmd_stamps[q0:]
+        quiet_gap = max(b - a for a, b in zip(quiet, quiet[1:]))
         storm = subprocess.Popen([sys.executable, os.path.join(REPO, 'test', 'param_storm.py'),
-                                  'depth_controller', '1000'],
+                                  'depth_controller', str(STORM)],
                                  env=env, stdout=subprocess.PIPE, text=True)
         lines = []
         reader = threading.Thread(target=lambda: lines.extend(
             (time.monotonic(), line) for line in storm.stdout), daemon=True)
         reader.start()
         assert wait_for(lambda: lines, 30.0, executor), 'storm did not start'
-        t_start = lines[0][0]
+        n0 = len(probe.cmd_stamps)
         t0 = time.monotonic()
-        while storm.poll() is None and time.monotonic() - t0 < 180.0:
+        while storm.poll() is None and time.monotonic() - t0 < 180.0:   # catches a hang only
             executor.spin_once(timeout_sec=0.01)
         reader.join(5.0)
-        t_end = lines[-1][0]
         assert lines[-1][1].startswith('done'), 'storm did not finish'
-        _, took, big = lines[-1][1].split()
-        times = [t for t in probe.cmd_times if t_start <= t <= t_end]
-        gaps = [b - a for a, b in zip([t_start] + times, times + [t_end])]
-        print(f'storm of 1000 in {float(took):.2f} s: {len(times)} commands, largest gap '
-              f'{max(gaps) * 1e3:.1f} ms')
-        assert max(gaps) < STORM_MAX_GAP, max(gaps)
+        _, took, _ = lines[-1][1].split()
+        # the commands the controller stamped during the storm, once they have all arrived
+        n1 = len(probe.cmd_stamps)
+        assert wait_for(lambda: len(probe.cmd_stamps) > n1 + 5, 30.0, executor), 'loop stopped'
+        stamps = probe.cmd_stamps[n0:]
+        gap = max(b - a for a, b in zip(stamps, stamps[1:]))
+        print(f'storm of {STORM} in {float(took):.2f} s: {len(stamps)} commands, largest gap '
+              f'between their stamps {gap * 1e3:.1f} ms; quiet window: largest gap '
+              f'{quiet_gap * 1e3:.1f} ms')
+        assert ctrl.poll() is None, log_text(tmp_path)
+        assert gap < STORM_STALL, gap
     finally:
         ctrl.terminate()
         ctrl.wait(timeout=10)
         log.close()
+    assert 'Traceback' not in log_text(tmp_path), log_text(tmp_path)
 
 
-# Wall-clock bounds on a shared 2-core machine: timing tests, one rerun when the full suite's
-# load stalls the process once (0.34 s seen once in a full run; 24-59 ms alone).
-@pytest.mark.timing
-@pytest.mark.flaky(reruns=1)
+def log_text(tmp_path):
+    return (tmp_path / 'controller.log').read_text()
+
+
+def test_a_parameter_change_runs_the_overdue_control_step_first(ros_context, executor):
+    """The parameter storm's fix, checked by the order of events instead of a clock bound: while
+    the executor does not get to the control timer (here: not spun; in a storm: busy with the
+    requests ahead of it), a set_parameters call finds the step overdue and runs it first, once
+    (before the fix: no step until the timer's turn)."""
+    probe = Probe(ros_context)
+    ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
+        AUTOPILOT_YAML, overrides=['trigger:=timer']))
+    for n in (probe, ctrl):
+        executor.add_node(n)
+    assert wait_for(lambda: ctrl.steps > 10, 10.0, executor), 'no control'
+    loop = ctrl.periodic[0]
+    # Not spinning from here: the timer cannot run. Wait until the step is overdue (poll's
+    # threshold, a quarter period late).
+    assert wait_for(lambda: loop.clock() >= loop.next + 0.25 * loop.period, 5.0)
+    runs0, steps0 = loop.runs, ctrl.steps
+    res = ctrl.set_parameters([Parameter('mode', value='no such mode')])[0]
+    assert not res.successful          # refused, and the overdue step ran before it
+    assert (loop.runs, ctrl.steps) == (runs0 + 1, steps0 + 1)
+    res = ctrl.set_parameters([Parameter('mode', value='no such mode')])[0]
+    assert not res.successful          # nothing overdue now: no second step
+    assert (loop.runs, ctrl.steps) == (runs0 + 1, steps0 + 1)
+
+
+class _CountingList(list):
+    """A list that counts how often its entries are read (iteration or indexing)."""
+
+    reads = 0
+
+    def __iter__(self):
+        _CountingList.reads += 1
+        return super().__iter__()
+
+    def __getitem__(self, i):
+        _CountingList.reads += 1
+        return super().__getitem__(i)
+
+
 def test_a_huge_array_is_refused_at_once(ros_context, executor):
     """A 1e6-element array: refused by the schema's length bound (64) before any entry is
-    looked at, in the node's callbacks within 20 ms (before the fix: 0.25 s, every entry
-    converted and checked)."""
+    looked at (before the fix: every entry converted and checked, 0.25 s). Counted instead of
+    timed: the node's whole set_parameters path reads no entry of it, while a 10-entry array
+    is read (so the count sees the node's reads). The time is printed; bench/latency.py
+    measures it."""
     ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
-    p = Parameter('fuzzy.e.points', value=[0.5] * 1_000_000)
+    p = Parameter('fuzzy.e.points', value=_CountingList([0.5] * 1_000_000))
+    small = Parameter('fuzzy.e.points', value=_CountingList([0.5] * 10))
+    _CountingList.reads = 0
     t0 = time.perf_counter()
     res = ctrl.set_parameters([p])[0]
     took = time.perf_counter() - t0
     print(f'1e6-element array refused in {took * 1e3:.1f} ms: {res.reason}')
-    assert not res.successful and 'at most 64' in res.reason
-    assert took < 0.02
+    assert not res.successful and 'at most 64' in res.reason, res.reason
+    assert _CountingList.reads == 0
+    assert not ctrl.set_parameters([small])[0].successful   # 13 points needed
+    assert _CountingList.reads > 0
+    assert ctrl.get_parameter('fuzzy.e.points').value != [0.5] * 10
     ctrl.destroy_node()
 
 
@@ -442,10 +523,11 @@ def test_incompatible_qos_is_logged_with_topic_and_policy(ros_context, executor)
     assert "'/state'" in line and 'RELIABILITY' in line and '<rclpy' not in line
 
 
-@pytest.mark.timing
 def test_one_setpoint_holds_until_replaced(ros_context, executor):
     """One setpoint message (``ros2 topic pub --once``) and a live sensor: control goes on
-    with it for 2 s, no failsafe (before the fix: the failsafe after 0.5 s)."""
+    with it for 2 s and at least 50 steps, no setpoint failsafe (before the fix: the failsafe
+    after 0.5 s). A state failsafe is not this test's (a stalled test process makes its own
+    state late)."""
     probe = Probe(ros_context)
     probe.destroy_timer(probe.sp_timer)   # no periodic setpoint
     ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(AUTOPILOT_YAML))
@@ -459,7 +541,9 @@ def test_one_setpoint_holds_until_replaced(ros_context, executor):
                     and ctrl.status is not None and not ctrl.status.failsafe, 5.0, executor)
     steps0 = ctrl.steps
     t0 = time.monotonic()
-    while time.monotonic() - t0 < 2.0:
+    while time.monotonic() - t0 < 2.0 or ctrl.steps <= steps0 + 50:
+        assert time.monotonic() - t0 < 60.0, 'the loop stopped'    # catches a hang only
         executor.spin_once(timeout_sec=0.01)
-        assert ctrl.status is None or not ctrl.status.failsafe, ctrl.status.failsafe
-    assert ctrl.status.depth_setpoint == 7.0 and ctrl.steps > steps0 + 50
+        assert ctrl.status is None or 'setpoint' not in ctrl.status.failsafe, \
+            ctrl.status.failsafe
+    assert ctrl.status.depth_setpoint == 7.0

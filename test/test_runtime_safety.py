@@ -52,7 +52,6 @@ class Feeder(Node):
             self.sp_pub.publish(m)
 
 
-@pytest.mark.timing
 def test_rate_limit_holds_through_a_delta_limit_change(ros_context, executor):
     ctrl = DepthControllerNode(context=ros_context, cli_args=params_args(
         AUTOPILOT_YAML, overrides=['mode:=pid', 'delta_limit:=0.33', 'delta_rate_limit:=0.25']))
@@ -69,18 +68,21 @@ def test_rate_limit_holds_through_a_delta_limit_change(ros_context, executor):
     assert ctrl.get_parameter('delta_limit').value == 0.33
     assert ctrl.autopilot.ctrl.config.delta_limit == 0.33
     # Down in steps the rate limit can follow (0.25 rad/s x 0.02 s = 0.005 rad a period),
-    # with the command following, and no published command above the limit then in force.
-    limits = [(len(feeder.cmds), 0.33)]
+    # with the command following, and no command stamped after a change (the controller's own
+    # clock at its step; the change is made between two callbacks of this one-thread executor)
+    # above the limit then in force, however many were still on their way here.
+    limits = [(ctrl.get_clock().now().nanoseconds * 1e-9, len(feeder.cmds), 0.33)]
     for lim in (0.326, 0.322, 0.318):
-        assert wait_for(lambda: len(feeder.cmds) > limits[-1][0] + 5, 2.0, executor)
+        assert wait_for(lambda: len(feeder.cmds) > limits[-1][1] + 5, 20.0, executor)
         res = ctrl.set_parameters([Parameter('delta_limit', Parameter.Type.DOUBLE, lim)])[0]
         assert res.successful, res.reason
-        limits.append((len(feeder.cmds), lim))
-    assert wait_for(lambda: len(feeder.cmds) > limits[-1][0] + 25, 3.0, executor)
+        limits.append((ctrl.get_clock().now().nanoseconds * 1e-9, len(feeder.cmds), lim))
+    assert wait_for(lambda: len(feeder.cmds) > limits[-1][1] + 25, 20.0, executor)
     cmds = [c.delta_s for c in feeder.cmds]
-    for (i0, lim), (i1, _) in zip(limits, limits[1:] + [(len(cmds), None)]):
-        # +1: a command in flight when the change was accepted obeys the previous limit
-        assert all(abs(d) <= lim + 1e-12 for d in cmds[i0 + 1:i1]), lim
+    stamps = [c.header.stamp.sec + c.header.stamp.nanosec * 1e-9 for c in feeder.cmds]
+    for (w0, _, lim), (w1, _, _) in zip(limits, limits[1:] + [(float('inf'), 0, None)]):
+        in_force = [d for d, t in zip(cmds, stamps) if w0 < t < w1]
+        assert in_force and all(abs(d) <= lim + 1e-12 for d in in_force), lim
     steps = [abs(b - a) for a, b in zip(cmds[n0:], cmds[n0 + 1:])]
     assert max(steps) <= 0.25 * 0.02 + 1e-9, max(steps)
     assert abs(cmds[-1]) == pytest.approx(0.318)
@@ -115,4 +117,4 @@ def test_controller_state_has_no_nan_before_the_first_state_nor_while_refused(ro
     bad = {f for m in refused for f in _nan_fields(m)}
     assert not bad, f'NaN while states are refused: {sorted(bad)}'
     feeder.depth = 5.0
-    assert wait_for(lambda: not feeder.cs[-1].failsafe_active, 5.0, executor)
+    assert wait_for(lambda: not feeder.cs[-1].failsafe_active, 10.0, executor)

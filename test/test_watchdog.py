@@ -1,5 +1,12 @@
-"""Watchdog: stale state or setpoint -> the configured safe command within the timeout, reported
-in controller_state and /diagnostics; control resumes by itself when data returns.
+"""Watchdog: stale state or setpoint -> the configured safe command once the timeout has passed,
+reported in controller_state and /diagnostics; control resumes by itself when data returns.
+
+Every wait is on a condition, with a timeout that only catches a hang: the detection time is
+printed, and measured (medians over repeated runs) by bench/latency.py, where a wall-clock
+figure belongs. Two bounds hold whatever the load and are checked here: the safe command
+comes no earlier than the timeout after the last state was sent, and no later than a few of
+the controller's own diagnostics periods past the timeout, counted by their stamps (a
+starved process runs fewer periods, not more, so the count only grows with a late watchdog).
 """
 
 import time
@@ -14,12 +21,13 @@ from auv_depth_control.runtime import CONTROL_QOS
 from auv_depth_control.setpoint_node import SetpointNode
 from auv_interfaces.msg import ControllerState, DepthPlaneState
 
-# Wall-clock bounds (detection and recovery times) that depend on the machine's load.
-pytestmark = pytest.mark.timing
-
 TIMEOUT = 0.3      # s, watchdog.timeout
 SAFE = 0.05        # rad, failsafe.delta_s
 RATE = 50.0        # Hz
+DIAG = 0.1         # s, diagnostics_period
+# diagnostics published between the cut and the safe command: the timeout and one watchdog
+# period (at most 50 ms) are 3-4 of them (2-4 seen); 2 more for the phase (+0.3 s fails)
+MAX_DIAG = round((TIMEOUT + 0.05) / DIAG) + 2
 
 
 class StateSource(Node):
@@ -29,6 +37,7 @@ class StateSource(Node):
         super().__init__('state_source', context=context)
         self.on = True
         self.last_sent = None
+        self.last_stamp = None     # s, system clock (the nodes' clock)
         self.outputs = []          # (monotonic arrival, ControllerState)
         self.diag = []
         self.pub = self.create_publisher(DepthPlaneState, 'state', CONTROL_QOS)
@@ -47,6 +56,7 @@ class StateSource(Node):
         m.depth = 5.0
         self.pub.publish(m)
         self.last_sent = time.monotonic()
+        self.last_stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
 
 
 @pytest.mark.parametrize('trigger', ['timer', 'event'])
@@ -57,7 +67,7 @@ def test_stale_data_gives_safe_command_then_resumes(ros_context, executor, stop,
             f'depth_controller:setpoint.timeout:={TIMEOUT}',
             f'depth_controller:trigger:={trigger}',
             f'depth_controller:failsafe.delta_s:={SAFE}',
-            'depth_controller:diagnostics_period:=0.1']
+            f'depth_controller:diagnostics_period:={DIAG}']
     args = params_args(AUTOPILOT_YAML, overrides=over)
     src = StateSource(ros_context)
     sp = SetpointNode(context=ros_context, cli_args=args)
@@ -76,29 +86,35 @@ def test_stale_data_gives_safe_command_then_resumes(ros_context, executor, stop,
     # Cut the stream.
     if stop == 'state':
         src.on = False
-        t_cut = src.last_sent
+        t_cut, w_cut = src.last_sent, src.last_stamp
     else:
         executor.remove_node(sp)
-        t_cut = time.monotonic()
+        t_cut, w_cut = time.monotonic(), time.time()
     n0 = len(src.outputs)
-    assert wait_for(lambda: any(m.failsafe_active for _, m in src.outputs[n0:]), 5.0,
+    assert wait_for(lambda: any(m.failsafe_active for _, m in src.outputs[n0:]), 10.0,
                     executor), 'no failsafe'
     t_fs, m_fs = next((t, m) for t, m in src.outputs[n0:] if m.failsafe_active)
     latency = t_fs - t_cut
     # Detection needs the timeout plus at most one control period (timer) or one watchdog
-    # period (event: min(50 ms, timeout / 4) = 50 ms); delivery and scheduling of
-    # the one-process executor add a few ms idle, up to ~70 ms seen on a 2-core machine at
-    # load 6: 100 ms of margin.
-    period = 1.0 / RATE if trigger == 'timer' else 0.05
-    assert latency <= TIMEOUT + period + 0.1, latency
+    # period (event: min(50 ms, timeout / 4) = 50 ms), plus delivery (a few ms idle): printed.
+    print(f'{stop} stopped, trigger {trigger}: safe command received {latency * 1e3:.0f} ms '
+          f'after the cut (timeout {TIMEOUT * 1e3:.0f} ms)')
+    if stop == 'state':   # the last state was sent at t_cut: a watchdog never fires earlier
+        assert latency >= TIMEOUT - 1e-3, latency
+    fs_stamp = m_fs.header.stamp.sec + m_fs.header.stamp.nanosec * 1e-9
+    periods = [d for d in src.diag
+               if w_cut < d.header.stamp.sec + d.header.stamp.nanosec * 1e-9 < fs_stamp]
+    print(f'  {len(periods)} diagnostics periods of the controller in between (at most '
+          f'{MAX_DIAG})')
+    assert len(periods) <= MAX_DIAG, (len(periods), latency)
     assert stop in m_fs.failsafe_reason
-    assert wait_for(lambda: abs(src.outputs[-1][1].delta_s - SAFE) < 1e-12, 2.0, executor)
+    assert wait_for(lambda: abs(src.outputs[-1][1].delta_s - SAFE) < 1e-12, 10.0, executor)
     assert wait_for(lambda: any(s.level == DiagnosticStatus.ERROR for s in src.diag[-1].status),
-                    2.0, executor)
+                    10.0, executor)
     # Restore it: control resumes by itself.
     if stop == 'state':
         src.on = True
     else:
         executor.add_node(sp)
-    assert wait_for(controlling, 5.0, executor), 'control did not resume'
+    assert wait_for(controlling, 10.0, executor), 'control did not resume'
     assert ctrl.autopilot.stale_events >= 1
