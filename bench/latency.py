@@ -74,7 +74,7 @@ GROUPS = {
     ]),
     'process': (['test/test_process_faults.py'], [
         ('{} kill -9 -> safe command decided', r'^(\w+) killed: safe command decided (\d+) ms',
-         'ms', '<= 570 + the tick\'s lateness'),
+         'ms', '<= 570 + the lateness of the deciding tick'),
         ('{} restart -> control resumed', r'^(\w+) restarted: control resumed ([\d.]+) s', 's',
          '-'),
     ]),
