@@ -217,4 +217,8 @@ def test_a_command_flood_never_reaches_the_stern_plane(ros_context, executor, do
     assert ROGUE_DELTA not in applied[k0:] and plant.command == 0.05
     # Only the good controller's commands were taken (before the fix: the rogue's too).
     assert received <= sent[0] - sent0
-    assert plant.other_controller_commands >= 0.5 * rogue
+    # The flood reached the plant and was refused there. Not a share of what was sent: the
+    # plant's reader keeps the last 100 (CONTROL_QOS), so a starved test process loses part of
+    # the flood before it reads it (2924 of 5868 refused seen at load 13).
+    assert plant.other_controller_commands >= 0.1 * rogue, (plant.other_controller_commands,
+                                                            rogue)
