@@ -91,9 +91,13 @@ def test_stale_data_gives_safe_command_then_resumes(ros_context, executor, stop,
         executor.remove_node(sp)
         t_cut, w_cut = time.monotonic(), time.time()
     n0 = len(src.outputs)
-    assert wait_for(lambda: any(m.failsafe_active for _, m in src.outputs[n0:]), 10.0,
+    # The first safe command for this stream (a starved process may make the other stream
+    # late first: a failsafe of its own, seen at load 15 beside a niced run, not this test's).
+    def ours(m):
+        return m.failsafe_active and stop in m.failsafe_reason
+    assert wait_for(lambda: any(ours(m) for _, m in src.outputs[n0:]), 10.0,
                     executor), 'no failsafe'
-    t_fs, m_fs = next((t, m) for t, m in src.outputs[n0:] if m.failsafe_active)
+    t_fs, m_fs = next((t, m) for t, m in src.outputs[n0:] if ours(m))
     latency = t_fs - t_cut
     # Detection needs the timeout plus at most one control period (timer) or one watchdog
     # period (event: min(50 ms, timeout / 4) = 50 ms), plus delivery (a few ms idle): printed.
@@ -107,7 +111,6 @@ def test_stale_data_gives_safe_command_then_resumes(ros_context, executor, stop,
     print(f'  {len(periods)} diagnostics periods of the controller in between (at most '
           f'{MAX_DIAG})')
     assert len(periods) <= MAX_DIAG, (len(periods), latency)
-    assert stop in m_fs.failsafe_reason
     assert wait_for(lambda: abs(src.outputs[-1][1].delta_s - SAFE) < 1e-12, 10.0, executor)
     assert wait_for(lambda: any(s.level == DiagnosticStatus.ERROR for s in src.diag[-1].status),
                     10.0, executor)
