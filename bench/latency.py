@@ -30,52 +30,56 @@ from _common import machine_facts, print_facts
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # group -> (pytest arguments, [(figure, regex, unit, former bound in the tests)])
-# A regex's first group is a label part (or None), its last the value.
+# A regex's first group is a label part (or empty), its last the value; searched anywhere in a
+# line (pytest -q -s puts its progress characters in front of the tests' prints).
 GROUPS = {
     'watchdog': (['test/test_watchdog.py'], [
-        ('stale {} -> safe command received', r'^(\w+ stopped, trigger \w+): safe command '
-         r'received (\d+) ms', 'ms', '<= 300 + period + 100 (timer 420, event 450)'),
+        ('stale {} -> safe command received',
+         r'((?:state|setpoint) stopped, trigger \w+): safe command received (\d+) ms',
+         'ms', '<= 300 + period + 100 (timer 420, event 450)'),
     ]),
     'sigint': (['test/test_bag_faults.py::test_sigint_stops_the_recorder_at_once'], [
-        ('recorder SIGINT -> exit', r'^()SIGINT -> exit 0 in ([\d.]+) s', 's', '< 0.5'),
+        ('recorder SIGINT -> exit', r'()SIGINT -> exit 0 in ([\d.]+) s', 's', '< 0.5'),
     ]),
     'flood': (['test/test_reliability.py', '-k', 'flood'], [
-        ('flood, {}: largest gap between command stamps', r'^(trigger \w+): \d+ duplicate '
+        ('flood, {}: largest gap between command stamps', r'(trigger \w+): \d+ duplicate '
          r'samples.*largest gap ([\d.]+) ms', 'ms', '< 250 (on arrival; now < 500 on stamps)'),
     ]),
     'storm': (['test/test_reliability.py', '-k', 'storm'], [
-        ('parameter storm: largest gap between command stamps', r'^()storm of \d+ in '
+        ('parameter storm: largest gap between command stamps', r'()storm of \d+ in '
          r'[\d.]+ s: .*largest gap between their stamps ([\d.]+) ms', 'ms',
          '< 100 (on arrival, 1000 requests; now < 500 on stamps)'),
-        ('same run, no storm: largest gap', r'^()storm of .*quiet window: largest gap '
+        ('same run, no storm: largest gap', r'()storm of .*quiet window: largest gap '
          r'([\d.]+) ms', 'ms', '(peer)'),
-        ('storm duration', r'^()storm of \d+ in ([\d.]+) s', 's', '-'),
+        ('storm duration', r'()storm of \d+ in ([\d.]+) s', 's', '-'),
     ]),
     'inputs': (['test/test_reliability.py', '-k',
                 'huge or future or stopped_loop or second_source'], [
-        ('1e6-element array refused', r'^()1e6-element array refused in ([\d.]+) ms', 'ms',
+        ('1e6-element array refused', r'()1e6-element array refused in ([\d.]+) ms', 'ms',
          '< 20'),
-        ('future stamp ({}) -> next good sample', r'^(max_future [\d.]+): next good sample '
+        ('future stamp ({}) -> next good sample', r'(max_future [\d.]+): next good sample '
          r'accepted (\d+) ms', 'ms', '< 300'),
-        ('stopped clock -> ERROR in diagnostics', r'^()stopped loop reported after ([\d.]+) s',
+        ('stopped clock -> ERROR in diagnostics', r'()stopped loop reported after ([\d.]+) s',
          's', '< 3 (wait)'),
-        ('second source on state -> ERROR', r'^()two sources reported after ([\d.]+) s', 's',
+        ('second source on state -> ERROR', r'()two sources reported after ([\d.]+) s', 's',
          '< 3 (wait)'),
     ]),
     'liveness': (['test/test_source_liveness.py'], [
-        ('second live state source detected', r'^()second live source detected ([\d.]+) s',
+        ('second live state source detected', r'()second live source detected ([\d.]+) s',
          's', '<= 1'),
-        ('plant: two controllers noticed', r'^()two controllers noticed after ([\d.]+) s', 's',
+        ('plant: two controllers noticed', r'()two controllers noticed after ([\d.]+) s', 's',
          '<= 1'),
-        ('plant kill -9, restart: first state -> control', r'^()kill -9 of the plant.*control '
+        ('plant kill -9, restart: first state -> control', r'()kill -9 of the plant.*control '
          r'resumed ([\d.]+) s after it', 's', '<= SOURCE_WINDOW + 1 = 2'),
-        ('plant kill -9, restart -> control', r'^()kill -9 of the plant.*\(([\d.]+) s after '
+        ('plant kill -9, restart -> control', r'()kill -9 of the plant.*\(([\d.]+) s after '
          r'the restart', 's', 'README: 0.6-4'),
     ]),
     'process': (['test/test_process_faults.py'], [
-        ('{} kill -9 -> safe command decided', r'^(\w+) killed: safe command decided (\d+) ms',
+        ('{} kill -9 -> safe command decided',
+         r'(plant|setpoint|controller) killed: safe command decided (\d+) ms',
          'ms', '<= 570 + the lateness of the deciding tick'),
-        ('{} restart -> control resumed', r'^(\w+) restarted: control resumed ([\d.]+) s', 's',
+        ('{} restart -> control resumed',
+         r'(plant|setpoint|controller) restarted: control resumed ([\d.]+) s', 's',
          '-'),
     ]),
 }
