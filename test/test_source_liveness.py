@@ -35,6 +35,7 @@ from auv_plant_sim.plant_sim_node import PlantSimNode
 # detection within a number of the controller's own diagnostics periods (a starved process
 # runs fewer of them, not more).
 RESTART_PROMISE = 4.0   # s, README: control resumes 0.6-4 s after a restart
+RESUME_STAMPS = 5.0     # s from the new plant's first state to control, on the stamps
 
 
 class Source(Node):
@@ -241,16 +242,21 @@ def test_kill_9_of_the_plant_and_restart_resume_within_the_promise(ros_context, 
                 graph_at.append(probe.count_publishers('state'))
             return ok
         assert wait_for(resumed_cond, 40.0, executor), 'control did not resume'
-        resumed = next(a for a, m in cs if a > t_restart and not m.failsafe_active)
+        resumed, m_ok = next((a, m) for a, m in cs if a > t_restart and not m.failsafe_active)
         # The restarted plant's first state (its process start-up and discovery before that
         # are the machine's load, not the controller's).
-        first = next(a for a, m in states if a > t_restart)
+        first, m_first = next((a, m) for a, m in states if a > t_restart)
+        # first state -> control on the nodes' own stamps (this process's delivery excluded)
+        took = _sec(m_ok.header.stamp) - _sec(m_first.header.stamp)
         print(f'kill -9 of the plant, restarted {t_restart - t_kill:.2f} s later: first state '
               f'{first - t_restart:.2f} s after the restart, control resumed '
               f'{resumed - first:.2f} s after it ({resumed - t_restart:.2f} s after the restart;'
               f' README 0.6-{RESTART_PROMISE} s; graph publishers on state then: '
               f'{graph_at[0]}; load {os.getloadavg()[0]:.1f})')
-        assert graph_at[0] >= 2, graph_at
+        # Resumed while the graph still listed the dead endpoint (what blocked it before the
+        # fix), or, if discovery had already dropped it (a slow restart under load), within
+        # RESUME_STAMPS of the first state by the stamps: before the fix 15-19 s.
+        assert graph_at[0] >= 2 or took <= RESUME_STAMPS, (graph_at, took)
     finally:
         stop_processes(procs)
         for f in logs.values():
