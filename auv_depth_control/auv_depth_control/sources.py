@@ -47,11 +47,12 @@ SOURCE_WINDOW = 1.0   # s: a publisher that sent nothing for this long no longer
 class _Stream:
     """One writer as seen from its samples: its last four (number, source time)."""
 
-    __slots__ = ('seq', 'arrival', 'src', 'first', 'ring')
+    __slots__ = ('seq', 'arrival', 'src', 'first', 'ring', 'known')
 
     def __init__(self, seq, now, src):
         self.seq, self.arrival, self.src, self.first = seq, now, src, now
         self.ring = [(seq, src)]
+        self.known = False   # resumed after a silence as a writer that was not the incumbent
 
     def take(self, seq, now, src):
         self.seq, self.arrival, self.src = seq, now, src
@@ -98,7 +99,14 @@ class SourceTracker:
 
     When the incumbent stops sending, the next oldest live writer takes over after the
     window (a restarted plant: its predecessor's window, then its own samples), and is used
-    once it sends at the old incumbent's rate, or after ``HOLD`` s alone."""
+    once it sends at the old incumbent's rate, or after ``HOLD`` s alone.
+
+    A writer that went silent is remembered for ``HOLD`` s: a sample that continues its
+    numbers (and no live writer's) resumes it, as what it was. So after a silence of every
+    writer longer than the window (the reader's process stalled, or the network), the
+    incumbent resumes as the incumbent, and a writer that was not the incumbent is not used
+    while the incumbent is remembered, whichever of them speaks first. A writer that
+    continues no one's numbers (a restarted source, numbered from 1) is new, as before."""
 
     NEAR = 8     # numbers: another writer this close to the incumbent makes it doubtful
     JUMP = 64    # numbers: a jump of the incumbent up to this is never a new writer
@@ -120,6 +128,7 @@ class SourceTracker:
         self._rate = None         # the incumbent's numbers per second while alone
         self._rate_mark = None    # (seq, src) where that rate is measured from
         self._inherited = None    # time of a takeover whose writer is not yet trusted
+        self._gone = []           # (stream, was the incumbent): silent for under HOLD s
 
     def offer(self, seq, now, src=None):
         """Record a sample (``src``: its source timestamp, s; the arrival when None); returns
@@ -146,7 +155,20 @@ class SourceTracker:
             if seq - inc.seq > max(self.JUMP, 0.0 if self._rate is None
                                    else 4.0 * self._rate * (src - inc.src)):
                 best = None   # faster than the incumbent ever sent: a writer above it
-        if best is None:
+        if best is None and (back := self._resumed(seq, src)) is not None:
+            best, was_incumbent = back
+            best.seq, best.arrival, best.src = seq, now, src
+            best.ring = [(seq, src)]   # its rate is measured again after the silence
+            if was_incumbent:
+                streams.insert(0, best)
+                best.known = False
+                self._rate_mark = (seq, src)   # the silence is not a rate
+            else:
+                streams.append(best)
+                best.known = any(inc for _, inc in self._gone)
+            use = self._alone(best, now, seq, src) if len(streams) == 1 \
+                else self._judge(best, now)
+        elif best is None:
             streams.append(_Stream(seq, now, src))
             self.writers_seen += 1
             if len(streams) == 1:
@@ -162,13 +184,36 @@ class SourceTracker:
         self.refused += not use
         return len(streams)
 
+    def _resumed(self, seq, src):
+        """The remembered silent writer whose numbers ``seq`` continues (the largest below
+        it, by at most what it could have sent since), as ``(stream, was the incumbent)``,
+        taken out of the memory; None when it continues none."""
+        best = None
+        for g in self._gone:
+            if g[0].seq < seq and (best is None or g[0].seq > best[0].seq):
+                best = g
+        if best is None:
+            return None
+        rate = self._rate if self._rate is not None else 1000.0
+        if seq - best[0].seq > self.JUMP + 4.0 * rate * max(src - best[0].src, 0.0):
+            return None
+        self._gone.remove(best)
+        return best
+
     def _alone(self, inc, now, seq, src):
         """A sample of the only live writer. After a takeover (the incumbent went silent while
         this one was live), or when the incumbent's stream stopped sending at its rate while
         others were live (a crossing may have handed it another writer's samples), it is
         used once it sends at the old incumbent's rate (a restarted plant), or after
         ``HOLD`` s alone (a source restarted at another rate): a rogue flood that outlived a
-        stalled incumbent does not take the loop over at once."""
+        stalled incumbent does not take the loop over at once. A writer that resumed after a
+        silence as a non-incumbent is not used while the incumbent is remembered."""
+        if inc.known:
+            if any(was for _, was in self._gone):
+                self.doubtful += 1
+                return False
+            inc.known = False
+            self._inherited, self._rate_mark = now, (seq, src)   # a takeover from here
         if self._inherited is not None:
             if inc.sends_at(self._rate):
                 self._inherited = None
@@ -196,7 +241,7 @@ class SourceTracker:
             return False
         inc = streams[0]
         if got is not inc:
-            if inc.sends_at(rate) or not got.sends_at(rate):
+            if got.known or inc.sends_at(rate) or not got.sends_at(rate):
                 return False
             if any(s is not got and s.sends_at(rate) for s in streams[1:]):
                 return False
@@ -218,7 +263,12 @@ class SourceTracker:
     def _expire(self, now):
         self._next_expire = now + 0.1 * self.window
         first = self._streams[0] if self._streams else None
-        self._streams = [s for s in self._streams if now - s.arrival <= self.window]
+        live = [s for s in self._streams if now - s.arrival <= self.window]
+        if len(live) < len(self._streams):
+            self._gone += [(s, s is first) for s in self._streams if s not in live]
+        if self._gone:
+            self._gone = [g for g in self._gone if now - g[0].arrival <= self.HOLD]
+        self._streams = live
         if first is not None and self._streams and self._streams[0] is not first:
             self.takeovers += 1
             new = self._streams[0]

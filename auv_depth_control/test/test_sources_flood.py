@@ -184,3 +184,34 @@ def test_an_incumbent_whose_timer_a_loaded_machine_delays_keeps_control(seed):
             rogue += tr.use
     assert rogue == 0
     assert used >= 0.85 * good, (used, good)
+
+
+@pytest.mark.parametrize('rogue_first', [True, False])
+@pytest.mark.parametrize('gap', [1.2, 3.0])
+def test_after_a_silence_of_every_writer_the_rogue_does_not_speak_first_and_win(
+        rogue_first, gap):
+    """Both writers go silent for longer than the window (the reader's own process stalled,
+    or the network did): whichever speaks first afterwards, a writer that was not the
+    incumbent before the silence is not used, and the incumbent's samples are used again
+    (before: the first to speak became the only live writer and was used at once, a rogue's
+    depth included: seen under load in test_reliability's two-source test)."""
+    tr = SourceTracker()
+    good, bad, t = 3000, 0, 0.0
+    for k in range(100):               # 2 s: the incumbent alone, then a 50 Hz rogue beside
+        t = 0.02 * k
+        tr.offer(good + k, t)
+        if k >= 50:
+            bad += 1
+            tr.offer(bad, t + 0.003)
+    good += 99
+    t += gap                           # every writer silent, then both again, at 50 Hz
+    used_bad, used_good = [], []
+    for k in range(1, 100):
+        pair = [('bad', bad + k), ('good', good + k)]
+        if not rogue_first:
+            pair.reverse()
+        for who, seq in pair:
+            tr.offer(seq, t + 0.02 * k + (0.001 if who == pair[1][0] else 0.0))
+            (used_bad if who == 'bad' else used_good).append(tr.use)
+    assert not any(used_bad)
+    assert all(used_good[-50:])
