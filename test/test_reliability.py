@@ -346,10 +346,11 @@ def test_a_second_source_on_state_is_an_error_and_never_used(ros_context, execut
     for n in (probe, ctrl):
         executor.add_node(n)
     ap = ctrl.autopilot
-    # The incumbent alone for about 1 s first (50 commands): the source tracker learns its
-    # rate (sources.SourceTracker); with 0.2 s of it, beside another test on a loaded machine,
-    # a sample of the newcomer was taken for the incumbent's (seen twice: see the report).
-    assert wait_for(lambda: len(probe.cmd_times) > 50, 20.0, executor)
+    # The incumbent alone for about 0.2 s first. Under load a sample of the newcomer was
+    # once used here: the whole process stalled past the source window, and the first writer
+    # to speak afterwards became the only live one (sources.SourceTracker now remembers a
+    # silent writer: test_sources_flood's silence cases).
+    assert wait_for(lambda: len(probe.cmd_times) > 10, 10.0, executor)
     rogue = Node('rogue', context=ros_context)
     pub = rogue.create_publisher(DepthPlaneState, 'state', CONTROL_QOS)
 

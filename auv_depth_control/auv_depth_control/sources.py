@@ -92,9 +92,11 @@ class SourceTracker:
     - with other writers live, an incumbent sample is used only if no other writer's last
       number is within ``NEAR`` of it, and the incumbent's last four samples came at the
       rate it had while it was alone (``_Stream.sends_at``: not faster, and not much
-      slower); a crossing that swapped which
-      stream is whose is put right by that rate: when the incumbent's stream no longer
-      sends at it and exactly one other does, that one is the incumbent;
+      slower); a crossing that swapped which stream is whose is put right by that rate:
+      when a sample could have continued two streams since the last relabel (a crossing
+      happened), the incumbent's stream no longer sends at it and exactly one other does,
+      that one is the incumbent (without a crossing an incumbent whose timer a loaded
+      machine delayed keeps its label);
     - with other writers live and no rate known yet (two from the start), nothing is used.
 
     When the incumbent stops sending, the next oldest live writer takes over after the
@@ -129,6 +131,8 @@ class SourceTracker:
         self._rate_mark = None    # (seq, src) where that rate is measured from
         self._inherited = None    # time of a takeover whose writer is not yet trusted
         self._gone = []           # (stream, was the incumbent): silent for under HOLD s
+        self._ambiguous = False   # a sample could have continued two streams since the last
+        #                           relabel: only then may a relabel put a swap right
 
     def offer(self, seq, now, src=None):
         """Record a sample (``src``: its source timestamp, s; the arrival when None); returns
@@ -150,6 +154,8 @@ class SourceTracker:
                     best, second = s, best
                 elif second is None or s.seq > second.seq:
                     second = s
+        if second is not None and seq - second.seq <= self.NEAR:
+            self._ambiguous = True   # it could continue either: the labels may swap here
         inc = streams[0] if streams else None
         if best is inc and best is not None and seq > inc.seq + 1:
             if seq - inc.seq > max(self.JUMP, 0.0 if self._rate is None
@@ -241,13 +247,15 @@ class SourceTracker:
             return False
         inc = streams[0]
         if got is not inc:
-            if got.known or inc.sends_at(rate) or not got.sends_at(rate):
+            if not self._ambiguous or got.known or inc.sends_at(rate) \
+                    or not got.sends_at(rate):
                 return False
             if any(s is not got and s.sends_at(rate) for s in streams[1:]):
                 return False
             streams.remove(got)   # the crossing swapped the streams: the incumbent is this
             streams.insert(0, got)
             self.relabels += 1
+            self._ambiguous = False
             inc = got
         if any(abs(s.seq - inc.seq) <= self.NEAR for s in streams[1:]) \
                 or not inc.sends_at(rate):

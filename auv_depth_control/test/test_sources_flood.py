@@ -215,3 +215,28 @@ def test_after_a_silence_of_every_writer_the_rogue_does_not_speak_first_and_win(
             (used_bad if who == 'bad' else used_good).append(tr.use)
     assert not any(used_bad)
     assert all(used_good[-50:])
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_a_jittery_incumbent_is_not_relabelled_for_a_steady_rogue_that_never_crossed(seed):
+    """A loaded machine delays the incumbent's timer (pairs of samples, then a gap) while a
+    rogue at the same mean rate, numbered well below it, sends steadily: their numbers never
+    cross, so no sample could be either's, and the rogue is never taken for the incumbent
+    (before: the steady rogue passed the rate test that the delayed incumbent failed, and was
+    relabelled the incumbent: seen in test_reliability's two-source test under load)."""
+    rng = random.Random(seed)
+    tr = SourceTracker()
+    ev = [(0.02 * k, 'good', 20 + k) for k in range(20)]   # 0.4 s alone
+    t, k = 0.4, 40
+    while t < 4.0:                   # the incumbent in delayed pairs (50 Hz on average)
+        for gap in rng.choice(((0.001, 0.039), (0.0005, 0.0395), (0.02, 0.02))):
+            ev.append((t, 'good', k))
+            k += 1
+            t += gap
+    ev += [(0.4 + 0.02 * j + 0.003, 'rogue', 1 + j) for j in range(180)]
+    ev.sort()
+    used_rogue = 0
+    for src, who, seq in ev:
+        tr.offer(seq, src + 1e-4, src)
+        used_rogue += who == 'rogue' and tr.use
+    assert used_rogue == 0, (used_rogue, tr.relabels)
