@@ -191,6 +191,7 @@ class DualLoopConfig:
     # Pitch envelope (issue 17): a limit on the actual pitch, not only on the reference.
     pitch_guard_time: float = 0.0   # s, look-ahead T of the predicted pitch (0 = off)
     pitch_guard_gain: float = 1.0   # rad of reference per rad of predicted excess
+    pitch_guard_brake: float = 0.0  # x the fin's braking time added to T (0 = off)
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -199,7 +200,7 @@ class DualLoopConfig:
                      'fuzzy_integral_limit', 'feedforward_speed', 'pitch_limit', 'delta_limit',
                      'delta_rate_limit', 'bumpless_time', 'de_filter', 'min_speed',
                      'integral_band', 'lead_max_hf_gain', 'feedforward_lead_time',
-                     'pitch_guard_time', 'pitch_guard_gain'):
+                     'pitch_guard_time', 'pitch_guard_gain', 'pitch_guard_brake'):
             v = float(getattr(self, name))
             if not math.isfinite(v):
                 raise ConfigError(f'{name}: must be finite, got {v}')
@@ -209,7 +210,8 @@ class DualLoopConfig:
         _pos('min_speed', self.min_speed)
         for name in ('fuzzy_integral_gain', 'fuzzy_integral_limit', 'delta_rate_limit',
                      'de_filter', 'integral_band', 'lead_max_hf_gain',
-                     'feedforward_lead_time', 'pitch_guard_time', 'pitch_guard_gain'):
+                     'feedforward_lead_time', 'pitch_guard_time', 'pitch_guard_gain',
+                     'pitch_guard_brake'):
             _pos(name, getattr(self, name), allow_zero=True)
         if self.lead_max_hf_gain > 0.0:
             hf = abs(self.lead.gain) / self.lead.alpha
@@ -434,12 +436,39 @@ class DualLoopController:
             ff = ff + c.observer.wave_feedforward * est.wave_ff_rate / u
         out.feedforward_pitch = ff
         lim = c.pitch_limit
+        g_lo, g_hi = -lim, lim
+        if c.pitch_guard_time > 0.0:
+            # Pitch envelope: the pitch predicted T ahead, theta + T q, beyond the limit pulls
+            # the reference's bound back by gain times the excess, so the inner loop brakes
+            # before the actual pitch passes the limit (continuous in the state: bumpless).
+            q = 0.0 if pitch_rate is None else pitch_rate
+            tp_hi = tp_lo = theta + c.pitch_guard_time * q
+            k = c.pitch_guard_gain
+            if c.pitch_guard_brake > 0.0 and c.delta_rate_limit > 0.0:
+                # A slow fin: the time it needs to swing back through zero at its rate (the
+                # monitor's estimate once it has de-rated delta_rate_limit) lengthens the
+                # look-ahead on the side the fin is pushing the pitch (delta_s < 0: nose up).
+                prev = self.last.delta_s
+                tb = c.pitch_guard_brake / c.delta_rate_limit
+                tp_hi = tp_hi + tb * o.maximum(-prev, 0.0) * o.maximum(q, 0.0)
+                tp_lo = tp_lo + tb * o.maximum(prev, 0.0) * o.minimum(q, 0.0)
+            g_hi = o.maximum(lim - k * o.maximum(tp_hi - lim, 0.0), -lim)
+            g_lo = o.minimum(-lim + k * o.maximum(-lim - tp_lo, 0.0), lim)
         band_ok = True if c.integral_band <= 0.0 else o.abs(e) < c.integral_band
+        # With the braking guard the outer PID's anti-windup sees the guard's bounds too.
+        # (Bounds that cross, a fast pitch toward one limit from beyond the other: the midpoint.)
+        if c.pitch_guard_brake > 0.0:
+            mid = 0.5 * (g_lo + g_hi)
+            cross = g_lo > g_hi
+            g_lo, g_hi = o.where(cross, mid, g_lo), o.where(cross, mid, g_hi)
+            b_lo, b_hi = g_lo, g_hi
+        else:
+            b_lo, b_hi = -lim, lim
         if c.mode == 'pid':
             # The output range that keeps the nominal theta_ref = -scale p + ff within the
             # limit (the bumpless offset is a transient on top: not part of the PID's range).
             p = self._outer.step(z_ref, z, dt,
-                                   limits=((ff - lim) / scale, (ff + lim) / scale),
+                                   limits=((ff - b_hi) / scale, (ff - b_lo) / scale),
                                    rate=de_rate if obs else None, integrate=band_ok)
             out.pitch_reference_saturated = self._outer.saturated
             v = scale * p
@@ -459,13 +488,6 @@ class DualLoopController:
         sat = (theta_ref > lim) | (theta_ref < -lim)
         theta_ref = o.clip(theta_ref, -lim, lim)
         if c.pitch_guard_time > 0.0:
-            # Pitch envelope: the pitch predicted T ahead, theta + T q, beyond the limit pulls
-            # the reference's bound back by gain times the excess, so the inner loop brakes
-            # before the actual pitch passes the limit (continuous in the state: bumpless).
-            tp = theta + c.pitch_guard_time * (0.0 if pitch_rate is None else pitch_rate)
-            k = c.pitch_guard_gain
-            g_hi = o.maximum(lim - k * o.maximum(tp - lim, 0.0), -lim)
-            g_lo = o.minimum(-lim + k * o.maximum(-lim - tp, 0.0), lim)
             sat = sat | (theta_ref > g_hi) | (theta_ref < g_lo)
             theta_ref = o.clip(theta_ref, g_lo, g_hi)
         out.pitch_reference_saturated = out.pitch_reference_saturated | sat

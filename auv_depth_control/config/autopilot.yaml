@@ -155,6 +155,10 @@
     # pitch envelope: rad of pitch reference taken back per rad of predicted excess over
     # pitch_limit
     pitch_guard.gain: 2.0
+    # pitch envelope: x the time the fin needs to swing back through zero at delta_rate_limit (the
+    # rate the monitor estimates once it has de-rated it), added to pitch_guard.time on the side
+    # the fin pushes (0 = off)
+    pitch_guard.brake: 0.0
     # with reference.speed_margin and speed_scheduling: the dive rate is planned from
     # min(pitch_limit, the pitch the fin can hold at U) (the table below) instead of pitch_limit
     # alone

@@ -22,7 +22,8 @@ CONDITIONAL = {'bumpless_time', 'min_speed', 'outer_pid.anti_windup', 'outer_pid
                'inner_pid.tracking_time', 'reference.max_rate', 'fuzzy.integral_limit',
                # the pitch envelope: only while the predicted pitch passes pitch_limit, and
                # where the holdable pitch at U is below pitch_limit
-               'pitch_guard.time', 'pitch_guard.gain', 'reference.hold_pitch.enabled',
+               'pitch_guard.time', 'pitch_guard.gain', 'pitch_guard.brake',
+               'reference.hold_pitch.enabled',
                'reference.hold_pitch.speeds', 'reference.hold_pitch.pitch',
                # the observer's depth noise over speed: only below depth_noise_speed
                'observer.depth_noise_speed', 'observer.depth_noise_exponent'}

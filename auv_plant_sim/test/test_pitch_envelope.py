@@ -85,9 +85,64 @@ def test_the_guard_batched_equals_scalar():
         assert s.last.pitch_reference == pytest.approx(b.last.pitch_reference[i], abs=1e-12)
 
 
+def _slow_fin_step(cfg, speed, duration=60.0):
+    """A +10 m step of the REMUS 100 with a 0.2 rad/s, 0.1 s fin and delta_rate_limit 0.2 (what
+    the actuator monitor de-rates it to): (max |actual pitch|, max depth, final depth)."""
+    cfg = replace(cfg, delta_rate_limit=0.2)
+    model = RemusModel(speed=speed, step_speed=speed)
+    act = ActuatorConfig(limit=0.4, rate_limit=0.2, time_constant=0.1)
+    plant = plant_for(model, DT, act, noise=NoiseConfig(depth_std=0.02, seed=3))
+    ctrl = DualLoopController(cfg, DT)
+    peak = zmax = 0.0
+    for _ in range(int(duration / DT)):
+        m = plant.measure()
+        plant.step(ctrl.update(10.0, m.depth, m.pitch, 0.0, pitch_rate=m.pitch_rate,
+                               speed=m.speed))
+        peak, zmax = max(peak, abs(plant.state[2])), max(zmax, plant.state[1])
+    return peak, zmax, plant.state[1]
+
+
+@pytest.mark.parametrize('speed', [1.0, 2.0])
+def test_the_braking_guard_keeps_a_slow_fin_within_the_limit(speed):
+    """issue 17: with a 0.2 rad/s fin the plain guard (pitch_guard.brake 0) lets the actual
+    pitch pass pitch_limit + 2 deg (22.8 / 24.7 deg measured): the fin needs ~1 s to swing back
+    through zero. With the braking time |delta_s| / delta_rate_limit added to the look-ahead
+    (x2.5) the pitch stays within it, with no more overshoot than 1 %."""
+    cfg = default_controller_config()
+    assert cfg.pitch_guard_brake == 0.0   # off by default (docs/schedule.md)
+    lim = math.degrees(cfg.pitch_limit) + 2.0
+    off, _, _ = _slow_fin_step(cfg, speed)
+    on, zmax, z_end = _slow_fin_step(replace(cfg, pitch_guard_brake=2.5), speed)
+    assert math.degrees(off) > lim + 0.5
+    assert math.degrees(on) <= lim
+    assert zmax < 10.1 and abs(z_end - 10.0) < 0.1
+
+
+def test_the_braking_guard_acts_only_while_the_fin_pushes_toward_the_limit():
+    base = default_controller_config()
+    cfg = replace(base, mode='pid', pitch_guard_time=1.0, pitch_guard_gain=2.0,
+                  delta_rate_limit=0.2, reference=replace(base.reference, enabled=False),
+                  observer=replace(base.observer, enabled=False), heave_feedforward=False)
+    lim = cfg.pitch_limit
+
+    def ref(brake, fin, theta=-lim + 0.2, q=-0.1):
+        c = DualLoopController(replace(cfg, pitch_guard_brake=brake), DT)
+        c.last.delta_s = fin   # the fin as the previous step left it
+        c.update(50.0, 0.0, theta, 0.0, pitch_rate=q, speed=1.5)   # far above: dive hard
+        return c.last.pitch_reference
+
+    # The fin nose-down (delta_s > 0) while the pitch falls: T grows by brake x |delta_s| / rate
+    # = 2.5 x 0.1 / 0.2 = 1.25 s, predicted -lim + 0.2 - 2.25 x 0.1, the bound back by 2 x 0.025.
+    assert ref(0.0, 0.1) == pytest.approx(-lim)
+    assert ref(2.5, 0.1) == pytest.approx(-lim + 2.0 * 0.025)
+    # The fin already braking (nose-up) or the pitch not moving toward the limit: no change.
+    assert ref(2.5, -0.1) == pytest.approx(ref(0.0, -0.1))
+    assert ref(2.5, 0.1, q=0.05) == pytest.approx(ref(0.0, 0.1, q=0.05))
+
+
 def test_pitch_guard_parameters_are_checked():
     cfg = default_controller_config()
-    for name in ('pitch_guard_time', 'pitch_guard_gain'):
+    for name in ('pitch_guard_time', 'pitch_guard_gain', 'pitch_guard_brake'):
         for bad in (-1.0, math.nan, math.inf):
             with pytest.raises(ConfigError, match=name):
                 replace(cfg, **{name: bad})

@@ -219,6 +219,15 @@ def _envelope_activity(p, put, ref, sched):
                 'pitch_guard.time ahead passes pitch_limit')
         else:
             put('pitch_guard.gain', 'inactive', 'pitch_guard.time is 0 (no pitch envelope)')
+        if 'pitch_guard.brake' in p:
+            if p['pitch_guard.time'] <= 0.0:
+                put('pitch_guard.brake', 'inactive', 'pitch_guard.time is 0 (no pitch envelope)')
+            elif p['delta_rate_limit'] <= 0.0:
+                put('pitch_guard.brake', 'inactive', 'delta_rate_limit is 0 (no fin rate to '
+                    'brake at)')
+            else:
+                put('pitch_guard.brake', 'conditional', 'acts while the fin pushes the pitch '
+                    'toward pitch_limit and the predicted pitch passes it')
     if 'reference.hold_pitch.enabled' not in p:
         return
     names = ['reference.hold_pitch.enabled', 'reference.hold_pitch.speeds',

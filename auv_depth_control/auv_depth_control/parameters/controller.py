@@ -174,6 +174,10 @@ CONTROLLER_PARAMS = (
               'reference back (0 = off: the limit acts on the reference only)', 0.0, 10.0),
     ParamSpec('pitch_guard.gain', _GUARD['gain'], 'pitch envelope: rad of pitch reference '
               'taken back per rad of predicted excess over pitch_limit', 0.0, 100.0),
+    ParamSpec('pitch_guard.brake', 0.0, 'pitch envelope: x the time the fin needs to swing '
+              'back through zero at delta_rate_limit (the rate the monitor estimates once it has '
+              'de-rated it), added to pitch_guard.time on the side the fin pushes (0 = off)',
+              0.0, 10.0),
     ParamSpec('reference.hold_pitch.enabled', True, 'with reference.speed_margin and '
               'speed_scheduling: the dive rate is planned from min(pitch_limit, the pitch the fin '
               'can hold at U) (the table below) instead of pitch_limit alone'),
@@ -407,7 +411,8 @@ _FIELD_PARAM = {'e_gain': 'fuzzy.e_gain', 'de_gain': 'fuzzy.de_gain', 'u_gain': 
                 'feedforward_speed': 'feedforward.speed', 'rules': 'fuzzy.rules',
                 'default_output': 'fuzzy.default_output', 'lead_max_hf_gain': 'lead.max_hf_gain',
                 'feedforward_lead_time': 'feedforward.lead_time',
-                'pitch_guard_time': 'pitch_guard.time', 'pitch_guard_gain': 'pitch_guard.gain'}
+                'pitch_guard_time': 'pitch_guard.time', 'pitch_guard_gain': 'pitch_guard.gain',
+                'pitch_guard_brake': 'pitch_guard.brake'}
 
 
 def controller_from_params(p):
@@ -434,6 +439,7 @@ def controller_from_params(p):
             min_speed=p['min_speed'], integral_band=p['integral_band'],
             inner_schedule=_schedule(p),
             pitch_guard_time=p['pitch_guard.time'], pitch_guard_gain=p['pitch_guard.gain'],
+            pitch_guard_brake=p['pitch_guard.brake'],
             reference=_reference(p),
             observer=ObserverConfig(**_group(p, 'observer.')))
     except ConfigError as e:
