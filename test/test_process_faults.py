@@ -245,10 +245,67 @@ def _gaps(times, t0, t1):
     return [(a, b) for a, b in zip(times, times[1:]) if b > t0 and a < t1]
 
 
+# Discovery has settled (the kill waits for it, see the test's docstring): the probe's graph
+# shows at least these endpoints, by node, and has shown them while every reader received
+# SETTLE further states from the plant.
+ENDPOINTS = {  # topic -> (publishing nodes, subscribing nodes)
+    '/state': ({'plant_sim'}, {'depth_controller', 'recorder', 'fault_probe'}),
+    '/depth_setpoint': ({'setpoint'}, {'depth_controller', 'recorder', 'fault_probe'}),
+    '/delta_s_cmd': ({'depth_controller'}, {'plant_sim', 'recorder', 'fault_probe'}),
+    '/controller_state': ({'depth_controller'}, {'recorder', 'fault_probe'}),
+}
+SETTLE = 50                                  # state steps (1 s at 50 Hz)
+
+
+class _Settled:
+    """Callable condition: True once the graph has shown every ENDPOINTS entry and, since it
+    first did (unchanged), the probe has received SETTLE states, the recorder has SETTLE more
+    /state on disk, and the controller has reported SETTLE non-failsafe steps whose ``depth``
+    are states the probe received from the plant (the controller reads them)."""
+
+    def __init__(self, probe, bag):
+        self.probe, self.bag, self.since = probe, bag, None
+
+    def _graph_complete(self):
+        for topic, (pubs, subs) in ENDPOINTS.items():
+            have_p = {i.node_name for i in self.probe.get_publishers_info_by_topic(topic)}
+            have_s = {i.node_name for i in self.probe.get_subscriptions_info_by_topic(topic)}
+            if not (pubs <= have_p and subs <= have_s):
+                return False
+        return True
+
+    def __call__(self):
+        p = self.probe
+        if not self._graph_complete():
+            self.since = None
+            return False
+        if self.since is None:
+            self.since = (len(p.state), len(p.cs), _on_disk(self.bag).get('/state', (0,))[0])
+            return False
+        n_state, n_cs, n_disk = self.since
+        cs = [m for _, m in p.cs[n_cs:]]
+        depths = {m.depth for _, m in p.state}
+        return (len(p.state) - n_state >= SETTLE
+                and _on_disk(self.bag).get('/state', (0,))[0] - n_disk >= SETTLE
+                and len(cs) >= SETTLE and not any(m.failsafe_active for m in cs)
+                and all(m.depth in depths for m in cs[-SETTLE:]))
+
+
 @pytest.mark.parametrize('victim', ['plant', 'setpoint', 'controller'])
 def test_kill_9_and_restart(victim, ros_context, executor, domain_id, tmp_path):
     """SIGKILL one node, restart it: the others react as documented, control resumes, the bag
-    recorded across the fault is intact."""
+    recorded across the fault is intact.
+
+    The kill comes only once discovery has settled (``_Settled``: the graph shows every
+    expected endpoint and every reader has received SETTLE more states from the plant since).
+    A process killed while discovery is still running can stall Fast DDS's shared-memory
+    delivery of the plant's state to the other readers for up to ~1 s (its shared-memory
+    health-check timeout, 1000 ms by default), on main as with the faster start-up:
+    ``bench/kill9_stall.py`` measured 3 of 8 kills made ~1 s after the start stalling, 0 of 50
+    later ones (main); with the faster start-up 3 of 150 later kills still do. That is a
+    limitation of the transport (docs/running.md), not of the nodes; this test checks what the
+    nodes hold once the graph is up, and can still (rarely) meet that stall.
+    """
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     args = params_args(AUTOPILOT_YAML, overrides=IDEAL_HOLD)
@@ -281,8 +338,15 @@ def test_kill_9_and_restart(victim, ros_context, executor, domain_id, tmp_path):
             f'recorder: {_on_disk(bag)}'
         t_recording = time.monotonic()
         assert wait_for(lambda: len(probe.cs_after(t_recording)) >= 50, 5.0, executor)
+        # Discovery settled before the kill (Fast DDS's shared-memory stall, see the docstring).
+        settled, t_wait = _Settled(probe, bag), time.monotonic()
+        assert wait_for(settled, START_TIMEOUT, executor), \
+            ('discovery never settled', settled._graph_complete(), settled.since)
         n_state, n_cmd = len(probe.state), len(probe.cmd)
         (t_kill, w_kill) = procs[victim].kill9()
+        print(f'{victim} killed {t_kill - probe.cs[0][0]:.2f} s after the first '
+              f'controller_state ({t_kill - t_wait:.2f} s of it waiting for discovery to '
+              f'settle)', file=sys.stderr)
 
         if victim in ('plant', 'setpoint'):
             topic = 'state' if victim == 'plant' else 'setpoint'
