@@ -389,8 +389,10 @@ def test_kill_9_and_restart(victim, ros_context, executor, domain_id, tmp_path):
             last_cmd = probe.cmd[-1][1].delta_s if probe.cmd else None
             assert last_cmd is not None
             assert wait_for(lambda: time.monotonic() >= t_kill + OUTAGE, 5.0, executor)
-            late = [m for a, m in probe.cs if a > t_kill + MARGIN]
-            assert not late, 'controller_state after the kill'
+            # Judged on the controller's own stamps (its clock at each step), not on arrival:
+            # a starved probe may take a state the controller sent before it died late.
+            late = [m for _, m in probe.cs if stamp_to_sec(m.header.stamp) > w_kill + MARGIN]
+            assert not late, 'controller_state stamped after the kill'
             states = [m for a, m in probe.state if a > t_kill + MARGIN]
             # The state keeps coming (at 50 Hz; at least half of it on a loaded machine) ...
             expected = (OUTAGE - MARGIN) / STATE_PERIOD
