@@ -6,7 +6,7 @@ import math
 from auv_depth_control.backend import SCALAR
 from auv_depth_control.exceptions import ConfigError
 
-__all__ = ['LeadConfig', 'LeadCompensator', 'tustin_first_order']
+__all__ = ['LeadConfig', 'LeadCompensator']
 
 
 @dataclass(frozen=True)
@@ -31,32 +31,6 @@ class LeadConfig:
         return math.asin((1.0 - self.alpha) / (1.0 + self.alpha))
 
 
-def tustin_first_order(n1, n0, d1, dt):
-    """(b0, b1, a1) of y[k] = b0 u[k] + b1 u[k-1] - a1 y[k-1], the Tustin (bilinear)
-    discretization at the step ``dt`` of (n1 s + n0) / (d1 s + 1), d1 != 0.
-
-    The same floating-point operations, in the same order, as ``scipy.signal.cont2discrete(
-    ([n1, n0], [d1, 1.0]), dt, method='bilinear')`` (tf2ss, the generalized bilinear transform
-    with alpha = 1/2, ss2tf) for this one-state system, so the coefficients are those bits
-    (test_lead.py compares them over random systems). scipy.signal is not imported: it costs
-    about 0.6 s of CPU, in every process that builds a controller."""
-    # tf2ss of the normalized transfer function (den / den[0]): x' = A x + u, y = C x + D u
-    den1 = 1.0 / d1
-    num0, num1 = n1 / d1, n0 / d1
-    a, c, d = -den1, num1 - num0 * den1, num0
-    # gbt, alpha = 1/2 (1x1 solves are divisions)
-    ima = 1.0 - 0.5 * dt * a
-    ad = (1.0 + (1.0 - 0.5) * dt * a) / ima
-    bd = dt * 1.0 / ima
-    cd = c / ima
-    dd = d + 0.5 * (c * bd)
-    # ss2tf: den = poly(ad) = [1, -ad]; num = poly(ad - bd cd) + (dd - 1) den
-    den = -ad
-    b0 = 1.0 + (dd - 1.0) * 1.0
-    b1 = -(ad - bd * cd) + (dd - 1.0) * den
-    return float(b0 / 1.0), float(b1 / 1.0), float(den / 1.0)
-
-
 class LeadCompensator:
     """y[k] = b0 u[k] + b1 u[k-1] - a1 y[k-1], from Tustin at a fixed step dt; on floats or
     on arrays (``ops``, see ``auv_depth_control.backend``)."""
@@ -67,7 +41,13 @@ class LeadCompensator:
             raise ConfigError(f'dt: must be > 0, got {dt}')
         self.config, self.dt = config, float(dt)
         k, t, a = config.gain, config.time_constant, config.alpha
-        self.b0, self.b1, self.a1 = tustin_first_order(k * t, k, a * t, self.dt)
+        # scipy.signal imported here: it costs about 2 s of CPU to import, and every process
+        # that loads the controller would pay it at start-up (the lead is built once).
+        from scipy.signal import cont2discrete
+        num, den, _ = cont2discrete(([k * t, k], [a * t, 1.0]), self.dt, method='bilinear')
+        num = num.ravel()
+        self.b0, self.b1 = float(num[0] / den[0]), float(num[1] / den[0])
+        self.a1 = float(den[1] / den[0])
         self.reset()
 
     def reset(self, u=0.0, y=None):

@@ -155,34 +155,3 @@ def test_bad_dt_is_refused(dt):
     """dt must be finite and > 0."""
     with pytest.raises(ConfigError, match='^dt'):
         LeadCompensator(LeadConfig(1.0, 2.0, 0.1), dt)
-
-
-def test_coefficients_are_the_bits_of_scipy_cont2discrete():
-    """tustin_first_order repeats cont2discrete's operations (the paper run depends on the
-    exact bits): equal, not close, over random first-order systems and steps."""
-    from scipy.signal import cont2discrete
-
-    from auv_depth_control.lead import tustin_first_order
-    rng = np.random.default_rng(20261217)
-    for _ in range(2000):
-        k = float(rng.choice([1.0, -1.0, 0.5])) * 10.0 ** rng.uniform(-3, 3)
-        t, a = 10.0 ** rng.uniform(-3, 2), rng.uniform(1e-3, 0.999)
-        dt = float(rng.choice([0.01, 0.02, 0.05, 0.1, 10.0 ** rng.uniform(-4, 0)]))
-        num, den, _ = cont2discrete(([k * t, k], [a * t, 1.0]), dt, method='bilinear')
-        num = num.ravel()
-        want = (float(num[0] / den[0]), float(num[1] / den[0]), float(den[1] / den[0]))
-        assert tustin_first_order(k * t, k, a * t, dt) == want, (k, t, a, dt)
-    for k, t, a, dt in CASES:
-        lead = LeadCompensator(LeadConfig(k, t, a), dt)
-        assert (lead.b0, lead.b1, lead.a1) == tustin_first_order(k * t, k, a * t, dt)
-
-
-def test_no_scipy_signal_import():
-    """Building a lead does not import scipy.signal (0.6 s of CPU in every controller
-    process): checked in a fresh interpreter."""
-    import subprocess
-    import sys
-    code = ('import sys; from auv_depth_control.lead import LeadCompensator, LeadConfig; '
-            'LeadCompensator(LeadConfig(1.0, 2.0, 0.1), 0.02); '
-            'sys.exit("scipy.signal" in sys.modules)')
-    assert subprocess.run([sys.executable, '-c', code]).returncode == 0

@@ -32,6 +32,7 @@ from dataclasses import dataclass, fields, replace
 import math
 
 import numpy as np
+from scipy.optimize import brentq, fsolve
 
 from auv_depth_control.exceptions import ConfigError
 from auv_depth_control.model import PlantModel
@@ -369,8 +370,6 @@ def trim(model, speed, depth_keeping=True):
         return r
 
     x0 = [0.0, 0.0, 0.0] if depth_keeping else [0.0, 0.0]
-    # Imported here: scipy.optimize costs 0.3 s of CPU, in every plant process.
-    from scipy.optimize import fsolve
     sol, _, _, msg = fsolve(res, x0, full_output=True, xtol=1e-12)
     if not np.max(np.abs(res(sol))) <= 1e-9:
         raise ConfigError(f'remus.trim: no steady state at {speed} m/s ({msg})')
@@ -409,7 +408,6 @@ def open_loop_steady_state(model, speed):
                 + model.pitch_trim_moment)
 
     lo, hi = -math.pi / 2 + 1e-9, math.pi / 2 - 1e-9
-    from scipy.optimize import brentq  # imported here: see trim
     theta = brentq(g, lo, hi, xtol=1e-14)
     return w_of(theta), theta
 
@@ -711,7 +709,6 @@ def holdable_pitch(speeds, delta_limit=0.4, margin=0.1, model=None, hold_max=1.5
     m = RemusModel() if model is None else model
     d = effective_fin_angle(delta_limit - margin, m.stall_angle, m.post_stall_slope)
     flat = replace(m, stall_angle=0.0)   # d is already the effective angle
-    from scipy.optimize import fsolve  # imported here: see trim
     out = []
     for u in speeds:
         def res(v, u=u):
