@@ -68,6 +68,8 @@ def test_non_finite_numbers_are_refused(v):
         check_value(F, v)
     with pytest.raises(ConfigError, match=r'^points: entries must be finite'):
         check_value(FL, [0.0, v])
+    with pytest.raises(ConfigError, match=r'must be finite, got'):   # int(): no OverflowError
+        check_value(N, v)
 
 
 def test_unbounded_spec_takes_any_finite_number():

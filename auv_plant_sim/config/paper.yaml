@@ -283,6 +283,7 @@
     # pitch envelope (h17d, added after this file froze): off in the paper's configuration
     pitch_guard.time: 0.0
     pitch_guard.gain: 2.0
+    pitch_guard.brake: 0.0
     reference.hold_pitch.enabled: false
     reference.hold_pitch.speeds: [0.5, 0.6, 0.8, 1.0, 1.5]
     reference.hold_pitch.pitch: [0.1571, 0.2273, 0.4121, 0.6763, 1.5]

@@ -52,11 +52,11 @@ def test_paper_configuration_is_bit_identical_to_the_golden_runs():
 
 def test_speed_scheduling_of_the_feedforward():
     """Reference rate 0.3 m/s (cruising, state in place): the pitch feed-forward is -0.3 / U
-    with the measured U, -0.3 / 3 (fallback) with speed None."""
+    with the measured U, -0.3 / 3 (fallback) with speed None, -0.3 / min_speed below it."""
     cfg = default_controller_config(mode='pid', **{'feedforward.lead_time': 0.0,
                                         'heave_feedforward': False,
                                         'reference.enabled': False})
-    for speed, u in ((2.0, 2.0), (None, 3.0), (0.1, 0.5)):
+    for speed, u in ((2.0, 2.0), (None, 3.0), (0.1, cfg.min_speed)):
         ctrl = DualLoopController(cfg, DT)
         ctrl.update(10.0, 10.0, 0.0, 0.3, speed=speed)
         assert math.isclose(ctrl.last.feedforward_pitch, -0.3 / u, rel_tol=1e-12)

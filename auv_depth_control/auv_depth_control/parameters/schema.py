@@ -69,7 +69,12 @@ def check_value(spec, value):
                     raise ConfigError(f'{name}: {v!r} is not one of {list(spec.choices)}')
         return vals
     if kind in ('float', 'int'):
-        v = float(value) if kind == 'float' else int(value)
+        if isinstance(value, float) and not math.isfinite(value):   # int() would overflow
+            raise ConfigError(f'{name}: must be finite, got {value}')
+        try:
+            v = float(value) if kind == 'float' else int(value)
+        except (TypeError, ValueError) as e:
+            raise ConfigError(f'{name}: expected a number, got {value!r}') from e
         if not math.isfinite(v):
             raise ConfigError(f'{name}: must be finite, got {v}')
         _bounds(spec, v)
