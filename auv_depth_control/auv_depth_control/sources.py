@@ -61,6 +61,12 @@ class _Stream:
         if len(ring) > 4:
             del ring[0]
 
+    def step(self):
+        """Its last step in numbers (1 before it has two samples): a writer whose reader
+        loses samples advances in larger steps."""
+        ring = self.ring
+        return ring[-1][0] - ring[-2][0] if len(ring) > 1 else 1
+
     def sends_at(self, rate):
         """Whether its last samples came at ``rate`` (numbers per second of source time):
         the last step at most 3 times faster and the last three at most 1.5 times faster
@@ -94,9 +100,10 @@ class SourceTracker:
       rate it had while it was alone (``_Stream.sends_at``: not faster, and not much
       slower); a crossing that swapped which stream is whose is put right by that rate:
       when a sample could have continued two streams since the last relabel (a crossing
-      happened), the incumbent's stream no longer sends at it and exactly one other does,
-      that one is the incumbent (without a crossing an incumbent whose timer a loaded
-      machine delayed keeps its label);
+      happened: it is above both, within ``NEAR`` or two of its last steps of the lower),
+      the incumbent's stream no longer sends at it and exactly one other does, that one is
+      the incumbent (without a crossing an incumbent whose timer a loaded machine delayed
+      keeps its label);
     - with other writers live and no rate known yet (two from the start), nothing is used.
 
     When the incumbent stops sending, the next oldest live writer takes over after the
@@ -154,7 +161,7 @@ class SourceTracker:
                     best, second = s, best
                 elif second is None or s.seq > second.seq:
                     second = s
-        if second is not None and seq - second.seq <= self.NEAR:
+        if second is not None and seq - second.seq <= max(self.NEAR, 2 * second.step()):
             self._ambiguous = True   # it could continue either: the labels may swap here
         inc = streams[0] if streams else None
         if best is inc and best is not None and seq > inc.seq + 1:

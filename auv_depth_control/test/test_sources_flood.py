@@ -240,3 +240,27 @@ def test_a_jittery_incumbent_is_not_relabelled_for_a_steady_rogue_that_never_cro
         tr.offer(seq, src + 1e-4, src)
         used_rogue += who == 'rogue' and tr.use
     assert used_rogue == 0, (used_rogue, tr.relabels)
+
+
+@pytest.mark.parametrize('step', [20, 50])
+def test_a_lossy_flood_that_jumps_past_the_incumbent_is_relabelled_not_a_failsafe(step):
+    """A 200 Hz-read flood whose reader keeps only part of it (it advances `step` numbers a
+    sample) starts just below the incumbent and jumps past it: the sample that lands on the
+    incumbent's stream is a crossing too, so the rate puts the labels right and the
+    incumbent keeps control (a relabel judged only within NEAR left both refused: 1 of 50)."""
+    tr = SourceTracker()
+    for k in range(50):
+        tr.offer(1000 + k, 0.02 * k)
+    good, rogue, t, used_good, used_rogue = 1050, 1000 - step, 0.98, 0, 0
+    for i in range(2000):
+        t += 0.0005
+        if i % 40 == 0:
+            tr.offer(good, t)
+            used_good += tr.use
+            good += 1
+        if i % 10 == 0:
+            rogue += step
+            tr.offer(rogue, t + 1e-5)
+            used_rogue += tr.use
+    assert used_rogue == 0
+    assert used_good >= 45   # of 50
