@@ -8,26 +8,18 @@ Families:
 - the command line: an unknown plant is refused.
 """
 
-import copy
 import math
 
 import numpy as np
 import pytest
 
-from auv_depth_control.parameters.schema import check_value
 from auv_plant_sim.studies import acceptance_report as ar
 from auv_plant_sim.studies import envelope_remus as er
-from auv_plant_sim.studies.simulate import NODES, simulate
+from auv_plant_sim.studies.simulate import simulate
 
 
 def _simulate(job):
-    files, ov = job
-    values = copy.deepcopy(ar._base_values(files))
-    for node, params in ov.items():
-        specs = {s.name: s for s in NODES[node]}
-        for name, v in params.items():
-            values[node][name] = check_value(specs[name], v)
-    s, _ = simulate(values)
+    s, _ = simulate(er.job_values(job))
     return s
 
 

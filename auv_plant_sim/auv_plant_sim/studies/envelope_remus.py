@@ -67,14 +67,21 @@ def table1_jobs(controller, scales=TABLE1_SCALES, seed=TABLE1_SEED):
     return jobs
 
 
-def run_case(job):
-    """One envelope job: (the series the criteria need, the monitor's info)."""
+def job_values(job):
+    """The nodes' parameter values of one envelope job (its files, then its checked
+    overrides)."""
     files, ov = job
     values = copy.deepcopy(ar._base_values(files))
     for node, params in ov.items():
         specs = {s.name: s for s in NODES[node]}
         for name, v in params.items():
             values[node][name] = check_value(specs[name], v)
+    return values
+
+
+def run_case(job):
+    """One envelope job: (the series the criteria need, the monitor's info)."""
+    values = job_values(job)
     s, info = simulate(values)
     out = {k: s[k] for k in ('t', 'depth_true', 'depth_setpoint', 'delta_s', 'pitch_true')}
     if values['plant_sim']['disturbance.wave_amplitude'] > 0.0:
